@@ -1,0 +1,56 @@
+/* Registers every pybsem style with LAMMPS (see lammpsplugin_abi.h). */
+#include "lammpsplugin_abi.h"
+
+#include "bsem_info.h"
+#include "bsem_styles.h"
+
+#include "lammps.h"
+
+#include <string>
+#include <vector>
+
+using namespace LAMMPS_NS;
+
+namespace {
+
+std::vector<std::string> registered;
+
+template <class T> void *make_command(void *lmp) { return new T(static_cast<LAMMPS *>(lmp)); }
+template <class T> void *make_pair(void *lmp) { return new T(static_cast<LAMMPS *>(lmp)); }
+template <class T> void *make_fix(void *lmp, int narg, char **arg)
+{
+  return new T(static_cast<LAMMPS *>(lmp), narg, arg);
+}
+
+void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, const char *name,
+         const char *info, lammpsplugin_factory1 *v1, lammpsplugin_factory2 *v2)
+{
+  lammpsplugin_t plugin;
+  plugin.version = BSEM_LAMMPS_VERSION;
+  plugin.style = style;
+  plugin.name = name;
+  plugin.info = info;
+  plugin.author = "pybsem developers";
+  if (v1)
+    plugin.creator.v1 = v1;
+  else
+    plugin.creator.v2 = v2;
+  plugin.handle = handle;
+  (*reg)(&plugin, lmp);
+  registered.push_back(std::string(style) + " " + name);
+}
+
+}    // namespace
+
+const std::vector<std::string> &bsem_registered_styles()
+{
+  return registered;
+}
+
+extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
+{
+  auto reg = (lammpsplugin_regfunc) regfunc;
+  registered.clear();
+  add(reg, lmp, handle, "command", "bsem_info", "pybsem: plugin version and styles",
+      &make_command<BsemInfo>, nullptr);
+}
