@@ -3,6 +3,9 @@
 
 #include "bsem_info.h"
 #include "bsem_styles.h"
+#include "fix_bsem_nve2d.h"
+#include "fix_bsem_shape.h"
+#include "pair_bsem.h"
 
 #include "lammps.h"
 
@@ -53,4 +56,10 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   registered.clear();
   add(reg, lmp, handle, "command", "bsem_info", "pybsem: plugin version and styles",
       &make_command<BsemInfo>, nullptr);
+  add(reg, lmp, handle, "fix", "bsem/shape", "pybsem: shape templates and per-atom shape data",
+      nullptr, &make_fix<FixBsemShape>);
+  add(reg, lmp, handle, "pair", "bsem", "pybsem: spheropolygon contacts", &make_pair<PairBsem>,
+      nullptr);
+  add(reg, lmp, handle, "fix", "bsem/nve2d", "pybsem: 2D velocity-Verlet with local damping",
+      nullptr, &make_fix<FixBsemNVE2D>);
 }

@@ -1,0 +1,191 @@
+/* Vertex-on-core geometry of docs/contact-model.md section 2: the closest feature of a
+   vertex on a convex core, the contact normal and point, the vertex-vertex (corner) rule
+   and the history code of a contact. Header-only, no LAMMPS types.
+
+   Cores are given as interleaved global coordinates xy[2k], xy[2k+1], k = 0..n-1,
+   counter-clockwise; a disk's core is its single vertex (its centre). */
+#ifndef BSEM_CONTACT_GEOMETRY_H
+#define BSEM_CONTACT_GEOMETRY_H
+
+#include <cmath>
+#include <vector>
+
+namespace bsem {
+
+/* History code of contact-model.md 2: v * 65536 + (edge e: e ; vertex w: 32768 + w). */
+constexpr int CODE_VERTEX_SHIFT = 65536;
+constexpr int CODE_VERTEX_FEATURE = 32768;
+inline int feature_code(int v, int edge, int w)
+{
+  return v * CODE_VERTEX_SHIFT + (edge >= 0 ? edge : CODE_VERTEX_FEATURE + w);
+}
+
+/* The closest point of a core boundary to a point X. */
+struct CoreFeature {
+  int edge;       // the edge giving the closest point (-1 for a disk core)
+  int vertex;     // the feature vertex (t = 0: edge's start, t = 1: its end), or -1
+  double Y[2];    // the closest point
+  double d;       // |X - Y|
+  bool inside;    // X strictly inside the core polygon (n >= 3 only)
+};
+
+/* contact-model.md 2, step 1: over every edge the clamped projection, the smallest
+   |X - Y_e| (ties: the lower edge index); Y_e = A exactly when t <= 0, B when t >= 1. */
+inline void closest_feature(const double X[2], const double *xy, int n, CoreFeature &f)
+{
+  f.inside = false;
+  if (n == 1) {
+    f.edge = -1;
+    f.vertex = 0;
+    f.Y[0] = xy[0];
+    f.Y[1] = xy[1];
+    const double dx = X[0] - f.Y[0], dy = X[1] - f.Y[1];
+    f.d = std::sqrt(dx * dx + dy * dy);
+    return;
+  }
+  bool all_left = (n >= 3);
+  double best = 0.0;
+  f.edge = -1;
+  f.vertex = -1;
+  for (int e = 0; e < n; e++) {
+    const int e1 = (e + 1 == n) ? 0 : e + 1;
+    const double ax = xy[2 * e], ay = xy[2 * e + 1];
+    const double bx = xy[2 * e1], by = xy[2 * e1 + 1];
+    const double abx = bx - ax, aby = by - ay;
+    const double axx = X[0] - ax, axy = X[1] - ay;
+    if (all_left && !(abx * axy - aby * axx > 0.0)) all_left = false;
+    const double t = (axx * abx + axy * aby) / (abx * abx + aby * aby);
+    double yx, yy;
+    int vert;
+    if (t <= 0.0) {
+      yx = ax;
+      yy = ay;
+      vert = e;
+    } else if (t >= 1.0) {
+      yx = bx;
+      yy = by;
+      vert = e1;
+    } else {
+      yx = ax + t * abx;
+      yy = ay + t * aby;
+      vert = -1;
+    }
+    const double dx = X[0] - yx, dy = X[1] - yy;
+    const double d = std::sqrt(dx * dx + dy * dy);
+    if (f.edge < 0 || d < best) {
+      best = d;
+      f.edge = e;
+      f.vertex = vert;
+      f.Y[0] = yx;
+      f.Y[1] = yy;
+    }
+  }
+  f.d = best;
+  f.inside = all_left;
+}
+
+/* contact-model.md 2, steps 2-3, for a vertex X (sphero-radius a1) whose closest point on
+   the other core (sphero-radius a2) is Y at distance d > 0:
+   delta = a1 + a2 - d, u = (Y - X)/d, N = -u, p = X + (a1 - delta/2) u. */
+inline void contact_frame(const double X[2], const double Y[2], double d, double a1, double a2,
+                          double &delta, double N[2], double p[2])
+{
+  delta = a1 + a2 - d;
+  const double ux = (Y[0] - X[0]) / d, uy = (Y[1] - X[1]) / d;
+  N[0] = -ux;
+  N[1] = -uy;
+  const double s = a1 - 0.5 * delta;
+  p[0] = X[0] + s * ux;
+  p[1] = X[1] + s * uy;
+}
+
+/* One contact between two particles P (lower id) and Q. */
+struct PairContact {
+  int dir;         // 0: a vertex of P on Q's core (P is the first particle); 1: of Q on P
+  int v;           // the first particle's vertex
+  int edge;        // the second particle's edge (edge feature) or -1
+  int w;           // the second particle's vertex (vertex feature) or -1
+  int code;        // feature_code(v, edge, w)
+  double delta;    // overlap
+  double d;        // |X - Y|
+  double N[2];     // unit normal, on the first particle
+  double p[2];     // contact point
+};
+
+/* A vertex strictly inside (or exactly on) the other core: the error state of
+   contact-model.md 6. */
+struct PairContactError {
+  int dir;       // as in PairContact
+  int vertex;    // the offending vertex of the first particle
+};
+
+/* Every contact between P and Q (both directions, corner rule), in the canonical order:
+   direction P -> Q first, vertices in index order. cb(const PairContact &) is called for
+   each. xyP: P's global core (nP vertices), sP its centroid, rcP = max_v |v| (the core's
+   circumradius about sP), aP its sphero-radius; same for Q. Returns true, or false with
+   `err` filled when a vertex is inside the other's core (no callback after that).
+   The per-vertex prefilter |X - s| > (rc + a1 + a2)(1 + 1e-9) only skips vertices whose
+   overlap is provably negative. */
+template <class CB>
+inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2], double rcP,
+                                  double aP, const double *xyQ, int nQ, const double sQ[2],
+                                  double rcQ, double aQ, CB &&cb, PairContactError &err)
+{
+  // vv[v] = w when P's vertex v made a vertex-vertex contact with Q's vertex w (P -> Q)
+  int vv_small[64];
+  std::vector<int> vv_big;
+  int *vv = vv_small;
+  if (nP > 64) {
+    vv_big.assign(nP, -1);
+    vv = vv_big.data();
+  } else {
+    for (int k = 0; k < nP; k++) vv[k] = -1;
+  }
+
+  for (int dir = 0; dir < 2; dir++) {
+    const double *xy1 = dir ? xyQ : xyP;
+    const double *xy2 = dir ? xyP : xyQ;
+    const int n1 = dir ? nQ : nP, n2 = dir ? nP : nQ;
+    const double a1 = dir ? aQ : aP, a2 = dir ? aP : aQ;
+    const double *s2 = dir ? sP : sQ;
+    const double rc2 = dir ? rcP : rcQ;
+    const double reach = (rc2 + a1 + a2) * (1.0 + 1e-9);
+    const double reach2 = reach * reach;
+    for (int v = 0; v < n1; v++) {
+      const double X[2] = {xy1[2 * v], xy1[2 * v + 1]};
+      const double gx = X[0] - s2[0], gy = X[1] - s2[1];
+      if (gx * gx + gy * gy > reach2) continue;
+      CoreFeature f;
+      closest_feature(X, xy2, n2, f);
+      if (f.inside || f.d == 0.0) {
+        err.dir = dir;
+        err.vertex = v;
+        return false;
+      }
+      if (!(a1 + a2 - f.d > 0.0)) continue;
+      const int w = (f.vertex >= 0) ? f.vertex : -1;
+      const int edge = (f.vertex >= 0) ? -1 : f.edge;
+      if (w >= 0) {
+        if (dir == 0) {
+          vv[v] = w;
+        } else if (vv[w] == v) {
+          continue;    // the same corner pair, already counted as P -> Q
+        }
+      }
+      PairContact c;
+      c.dir = dir;
+      c.v = v;
+      c.edge = edge;
+      c.w = w;
+      c.code = feature_code(v, edge, w);
+      c.d = f.d;
+      contact_frame(X, f.Y, f.d, a1, a2, c.delta, c.N, c.p);
+      cb(c);
+    }
+  }
+  return true;
+}
+
+}    // namespace bsem
+
+#endif

@@ -1,0 +1,98 @@
+/* Per-atom slots of tangential contact history (see contact_history.h). */
+#include "contact_history.h"
+
+#include "fix_bsem_shape.h"
+
+#include "atom.h"
+#include "error.h"
+#include "update.h"
+
+using namespace LAMMPS_NS;
+
+ContactHistory::ContactHistory(LAMMPS *lmp, FixBsemShape *shapefix) :
+    Pointers(lmp), fix(shapefix), array(nullptr), nslot(0), scratch(0.0)
+{
+  refresh();
+}
+
+void ContactHistory::refresh()
+{
+  array = fix->history_array();
+  nslot = fix->history_slots();
+}
+
+int ContactHistory::count(int i) const
+{
+  const double *s = array[i];
+  int k = 0;
+  while (k < nslot && s[NVALUE * k] != 0.0) k++;
+  return k;
+}
+
+const double *ContactHistory::find(int i, double partner, double code, double dir) const
+{
+  const double *s = array[i];
+  for (int k = 0; k < nslot; k++, s += NVALUE) {
+    if (s[0] == 0.0) return nullptr;
+    if (s[0] == partner && s[1] == code && s[2] == dir) return s + 3;
+  }
+  return nullptr;
+}
+
+double *ContactHistory::find_or_add(int i, double partner, double code, double dir)
+{
+  double *s = array[i];
+  const bool setup = update->setupflag;
+  const double stamp = (double) update->ntimestep;
+  int k = 0;
+  for (; k < nslot; k++, s += NVALUE) {
+    if (s[0] == 0.0) break;
+    if (s[0] == partner && s[1] == code && s[2] == dir) {
+      if (setup) {
+        scratch = s[3];
+        return &scratch;
+      }
+      s[4] = stamp;
+      return s + 3;
+    }
+  }
+  if (setup) {    // read only: a new contact starts at xi = 0
+    scratch = 0.0;
+    return &scratch;
+  }
+  if (k == nslot)
+    error->one(FLERR,
+               "Atom {} has more than {} contacts with tangential history: raise "
+               "history_slots of fix bsem/shape",
+               atom->tag[i], nslot);
+  s[0] = partner;
+  s[1] = code;
+  s[2] = dir;
+  s[3] = 0.0;
+  s[4] = stamp;
+  return s + 3;
+}
+
+void ContactHistory::end_step(int i, double owner)
+{
+  if (update->setupflag) return;
+  const double stamp = (double) update->ntimestep;
+  double *s = array[i];
+  int keep = 0;
+  for (int k = 0; k < nslot; k++) {
+    double *src = s + NVALUE * k;
+    if (src[0] == 0.0) break;
+    const bool mine = (owner > 0.0) ? (src[0] > 0.0) : (src[0] == owner);
+    if (mine && src[4] != stamp) continue;    // not found in this evaluation: forget it
+    if (keep != k) {
+      double *dst = s + NVALUE * keep;
+      for (int m = 0; m < NVALUE; m++) dst[m] = src[m];
+    }
+    keep++;
+  }
+  for (int k = keep; k < nslot; k++) {
+    double *dst = s + NVALUE * k;
+    if (dst[0] == 0.0) break;
+    for (int m = 0; m < NVALUE; m++) dst[m] = 0.0;
+  }
+}

@@ -1,0 +1,69 @@
+/* Tangential contact history in per-atom slots (docs/contact-model.md 2-4).
+
+   The slots live in the per-atom array d2_bsem_history of fix bsem/shape (a fix
+   property/atom, so LAMMPS migrates it with the atom and writes it to restart files).
+   Every atom has nslots slots of NVALUE doubles, packed from slot 0 (partner == 0 ends
+   the used slots):
+       [0] partner   particle tag (> 0) or -wall_id (< 0)
+       [1] code      feature code (contact_geometry.h feature_code(); walls: the vertex)
+       [2] dir       direction (pair: 0 = the lower-id particle is the vertex owner, 1 = the
+                     higher-id one; walls: 0)
+       [3] xi        tangential displacement (m)
+       [4] stamp     the timestep at which the contact was last evaluated
+   Both atoms of a particle-particle contact hold the same (code, dir, xi).
+
+   Use, per force evaluation of an owner (the pair: owner = +1, all partners > 0; a wall:
+   owner = -wall_id):
+       hist.refresh();                               // once, before the loop
+       double *xi = hist.find_or_add(i, partner, code, dir);   // per contact found
+       contact_force(law, ..., xi, F);
+       hist.end_step(i, owner);                      // per local atom, after its contacts
+   end_step() forgets that owner's slots not found in this evaluation.
+
+   Setup rule (update->setupflag, the force evaluation of run/minimize setup): the
+   history is read but not changed: find_or_add() returns a scratch copy of the stored xi
+   (0 for a new contact), valid until the next call, and end_step() does nothing. So a
+   `run 0`, or the setup of a following run, does not advance xi, and a restart continues
+   exactly (the same rule as LAMMPS pair granular). */
+#ifndef BSEM_CONTACT_HISTORY_H
+#define BSEM_CONTACT_HISTORY_H
+
+#include "pointers.h"
+
+namespace LAMMPS_NS {
+
+class FixBsemShape;
+
+class ContactHistory : protected Pointers {
+ public:
+  static constexpr int NVALUE = 5;            // doubles per slot
+  static constexpr int DEFAULT_SLOTS = 24;    // the one default (fix bsem/shape history_slots)
+
+  ContactHistory(LAMMPS *lmp, FixBsemShape *shapefix);
+
+  void refresh();    // fetch the (possibly reallocated) array; call before each evaluation
+  int nslots() const { return nslot; }
+
+  // xi of atom i's contact (partner, code, dir), a zeroed new slot if absent; marks it seen.
+  // error->one naming the atom and the slot count if atom i has no free slot.
+  double *find_or_add(int i, double partner, double code, double dir = 0.0);
+  // xi of that contact, or nullptr; never changes anything
+  const double *find(int i, double partner, double code, double dir = 0.0) const;
+  // start of an owner's evaluation of atom i (nothing to do with stamps; kept for symmetry)
+  void begin_step(int /*i*/, double /*owner*/) {}
+  // forget atom i's slots of this owner (+1: partners > 0; -w: partner == -w) not seen now
+  void end_step(int i, double owner);
+  // number of used slots of atom i
+  int count(int i) const;
+  const double *slots(int i) const { return array[i]; }
+
+ private:
+  FixBsemShape *fix;
+  double **array;
+  int nslot;
+  double scratch;
+};
+
+}    // namespace LAMMPS_NS
+
+#endif

@@ -1,0 +1,120 @@
+/* fix bsem/nve2d: velocity-Verlet in 2D with Cundall local damping
+   (docs/contact-model.md 5; docs/commands/fix_bsem_nve2d.md). */
+#include "fix_bsem_nve2d.h"
+
+#include "fix_bsem_shape.h"
+
+#include "atom.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "modify.h"
+#include "update.h"
+#include "utils.h"
+
+#include <cmath>
+#include <string>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+// D(f, v) = f - alpha |f| sign(v), sign(0) = 0
+inline double damped(double fv, double vel, double alpha)
+{
+  if (alpha == 0.0) return fv;
+  const double s = (vel > 0.0) ? 1.0 : ((vel < 0.0) ? -1.0 : 0.0);
+  return fv - alpha * std::fabs(fv) * s;
+}
+}    // namespace
+
+FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), alpha(0.0), dtv(0.0), dtf(0.0), fshape(nullptr)
+{
+  int iarg = 3;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (key == "damp_local") {
+      if (iarg + 1 >= narg) error->all(FLERR, "Fix bsem/nve2d: keyword damp_local needs a value");
+      alpha = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(alpha >= 0.0 && alpha < 1.0))
+        error->all(FLERR, "Fix bsem/nve2d: damp_local must be in [0, 1), got {}", arg[iarg + 1]);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Fix bsem/nve2d: unknown keyword {} (known: damp_local)", key);
+    }
+  }
+  if (domain->dimension != 2) error->all(FLERR, "Fix bsem/nve2d requires dimension 2");
+  if (!atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix bsem/nve2d requires atom_style sphere");
+  time_integrate = 1;
+}
+
+int FixBsemNVE2D::setmask()
+{
+  int mask = 0;
+  mask |= INITIAL_INTEGRATE;
+  mask |= FINAL_INTEGRATE;
+  return mask;
+}
+
+void FixBsemNVE2D::init()
+{
+  auto fixes = modify->get_fix_by_style("^bsem/shape$");
+  if (fixes.size() != 1)
+    error->all(FLERR, "Fix bsem/nve2d requires exactly one fix bsem/shape, found {}", fixes.size());
+  fshape = dynamic_cast<FixBsemShape *>(fixes[0]);
+  if (!fshape) error->all(FLERR, "Fix bsem/nve2d: fix bsem/shape is not the pybsem one");
+  reset_dt();
+}
+
+void FixBsemNVE2D::reset_dt()
+{
+  dtv = update->dt;
+  dtf = 0.5 * update->dt;
+}
+
+/* v += dt/2 D(F, v)/m, omega += dt/2 D(tau, omega)/I, s += dt v, theta += dt omega */
+void FixBsemNVE2D::initial_integrate(int)
+{
+  double **x = atom->x, **v = atom->v, **f = atom->f;
+  double **omega = atom->omega, **torque = atom->torque;
+  double *rmass = atom->rmass;
+  double *theta = fshape->theta_vector();
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double m = rmass[i];
+    const double I = fshape->inertia(i);
+    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha) / m;
+    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha) / m;
+    v[i][2] = 0.0;
+    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha) / I;
+    omega[i][0] = 0.0;
+    omega[i][1] = 0.0;
+    x[i][0] += dtv * v[i][0];
+    x[i][1] += dtv * v[i][1];
+    theta[i] += dtv * omega[i][2];
+  }
+}
+
+void FixBsemNVE2D::final_integrate()
+{
+  double **v = atom->v, **f = atom->f;
+  double **omega = atom->omega, **torque = atom->torque;
+  double *rmass = atom->rmass;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double m = rmass[i];
+    const double I = fshape->inertia(i);
+    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha) / m;
+    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha) / m;
+    v[i][2] = 0.0;
+    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha) / I;
+    omega[i][0] = 0.0;
+    omega[i][1] = 0.0;
+  }
+}

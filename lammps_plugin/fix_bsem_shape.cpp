@@ -1,0 +1,248 @@
+/* fix bsem/shape: shape templates, per-atom shape index and orientation, mass, radius
+   (docs/commands/fix_bsem_shape.md). */
+#include "fix_bsem_shape.h"
+
+#include "contact_history.h"
+#include "pair_bsem.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "group.h"
+#include "modify.h"
+#include "utils.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+const char *const SHAPE_NAME = "shape";             // i_shape
+const char *const THETA_NAME = "theta";             // d_theta
+const char *const HIST_NAME = "bsem_history";       // d2_bsem_history
+}    // namespace
+
+FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), rho(0.0), thick(1.0), nslots(ContactHistory::DEFAULT_SLOTS), a_min(0.0),
+    m_min(0.0), rb_max(0.0), ishape(-1), itheta(-1), ihist(-1)
+{
+  if (narg < 5) utils::missing_cmd_args(FLERR, "fix bsem/shape", error);
+  if (igroup != 0)
+    error->all(FLERR, "Fix bsem/shape must use group all: every atom is a pybsem particle");
+  path = arg[3];
+  bool have_density = false;
+  int iarg = 4;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (iarg + 1 >= narg)
+      error->all(FLERR, "Fix bsem/shape: keyword {} needs a value", key);
+    if (key == "density") {
+      rho = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(rho > 0.0)) error->all(FLERR, "Fix bsem/shape: density must be > 0, got {}", arg[iarg + 1]);
+      have_density = true;
+    } else if (key == "thickness") {
+      thick = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(thick > 0.0))
+        error->all(FLERR, "Fix bsem/shape: thickness must be > 0, got {}", arg[iarg + 1]);
+    } else if (key == "history_slots") {
+      nslots = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (nslots < 1 || nslots > 100000)
+        error->all(FLERR, "Fix bsem/shape: history_slots must be in 1..100000, got {}", arg[iarg + 1]);
+    } else {
+      error->all(FLERR, "Fix bsem/shape: unknown keyword {} (known: density thickness history_slots)", key);
+    }
+    iarg += 2;
+  }
+  if (!have_density) error->all(FLERR, "Fix bsem/shape: the keyword density RHO is required");
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix bsem/shape requires atom_style sphere (radius, rmass, omega, torque)");
+  if (domain->dimension != 2) error->all(FLERR, "Fix bsem/shape requires dimension 2");
+
+  try {
+    shapes = read_shape_file(path);
+  } catch (std::exception &e) {
+    error->all(FLERR, "Fix bsem/shape: {}", e.what());
+  }
+
+  a_min = std::numeric_limits<double>::max();
+  rb_max = 0.0;
+  for (const auto &s : shapes) {
+    a_min = std::min(a_min, s.sphero_radius);
+    rb_max = std::max(rb_max, s.bounding_radius);
+  }
+
+  comm_forward = 1;
+  id_props = std::string(id) + "_PROPS";
+  id_hist = std::string(id) + "_HIST";
+}
+
+FixBsemShape::~FixBsemShape()
+{
+  // the property/atom fixes stay: their data belong to the atoms (restart, read_data)
+}
+
+void FixBsemShape::post_constructor()
+{
+  int flag, cols;
+  const int is = atom->find_custom(SHAPE_NAME, flag, cols);
+  const int it = atom->find_custom(THETA_NAME, flag, cols);
+  if (is < 0 && it < 0) {
+    if (!modify->get_fix_by_id(id_props))
+      modify->add_fix(id_props + " all property/atom i_" + SHAPE_NAME + " d_" + THETA_NAME + " ghost yes");
+  } else if (is < 0 || it < 0) {
+    error->all(FLERR, "Fix bsem/shape: only one of i_shape and d_theta exists; define both "
+                      "(or neither, then this fix creates them)");
+  }
+  const int ih = atom->find_custom(HIST_NAME, flag, cols);
+  if (ih < 0) {
+    if (!modify->get_fix_by_id(id_hist))
+      modify->add_fix(fmt::format("{} all property/atom d2_{} {}", id_hist, HIST_NAME,
+                                  nslots * ContactHistory::NVALUE));
+  }
+  find_indices();
+}
+
+void FixBsemShape::find_indices()
+{
+  int flag, cols;
+  ishape = atom->find_custom(SHAPE_NAME, flag, cols);
+  if (ishape < 0 || flag != 0 || cols != 0)
+    error->all(FLERR, "Fix bsem/shape: i_shape must be an integer per-atom vector");
+  itheta = atom->find_custom(THETA_NAME, flag, cols);
+  if (itheta < 0 || flag != 1 || cols != 0)
+    error->all(FLERR, "Fix bsem/shape: d_theta must be a floating-point per-atom vector");
+  ihist = atom->find_custom(HIST_NAME, flag, cols);
+  if (ihist < 0 || flag != 1 || cols != nslots * ContactHistory::NVALUE)
+    error->all(FLERR,
+               "Fix bsem/shape: d2_bsem_history must be a floating-point per-atom array of {} "
+               "columns (history_slots {} x {}), found {}",
+               nslots * ContactHistory::NVALUE, nslots, ContactHistory::NVALUE, cols);
+}
+
+int FixBsemShape::setmask()
+{
+  int mask = 0;
+  mask |= PRE_FORCE;
+  mask |= POST_RUN;
+  return mask;
+}
+
+void FixBsemShape::init()
+{
+  apply_properties();
+}
+
+void FixBsemShape::apply_properties()
+{
+  find_indices();
+  int *sh = atom->ivector[ishape];
+  double *rmass = atom->rmass;
+  double *radius = atom->radius;
+  const int nlocal = atom->nlocal;
+  const int ns = nshapes();
+  double amin = std::numeric_limits<double>::max(), mmin = std::numeric_limits<double>::max();
+  double rbmax = 0.0;
+  for (int i = 0; i < nlocal; i++) {
+    const int k = sh[i];
+    if (k < 1 || k > ns)
+      error->one(FLERR,
+                 "Atom {} has i_shape {}, but fix bsem/shape {} read {} shape(s) from {} "
+                 "(valid: 1..{}); set i_shape for every atom",
+                 atom->tag[i], k, id, ns, path, ns);
+    const BsemShape &s = shapes[k - 1];
+    rmass[i] = rho * s.area * thick;
+    radius[i] = s.bounding_radius;
+    amin = std::min(amin, s.sphero_radius);
+    rbmax = std::max(rbmax, s.bounding_radius);
+    mmin = std::min(mmin, rmass[i]);
+  }
+  MPI_Allreduce(&amin, &a_min, 1, MPI_DOUBLE, MPI_MIN, world);
+  MPI_Allreduce(&mmin, &m_min, 1, MPI_DOUBLE, MPI_MIN, world);
+  MPI_Allreduce(&rbmax, &rb_max, 1, MPI_DOUBLE, MPI_MAX, world);
+  if (atom->natoms == 0) {    // no atoms: the file's extremes
+    a_min = std::numeric_limits<double>::max();
+    for (const auto &s : shapes) {
+      a_min = std::min(a_min, s.sphero_radius);
+      rb_max = std::max(rb_max, s.bounding_radius);
+    }
+    m_min = 0.0;
+  }
+}
+
+void FixBsemShape::post_run()
+{
+  // the once-per-run report of pair bsem's extreme overlaps (contact-model.md 6)
+  auto *pair = dynamic_cast<PairBsem *>(force->pair);
+  if (pair) pair->report_extremes();
+}
+
+void FixBsemShape::setup_pre_force(int)
+{
+  comm->forward_comm(this);
+}
+
+void FixBsemShape::pre_force(int)
+{
+  comm->forward_comm(this);
+}
+
+int FixBsemShape::pack_forward_comm(int n, int *list, double *buf, int, int *)
+{
+  const double *th = atom->dvector[itheta];
+  for (int k = 0; k < n; k++) buf[k] = th[list[k]];
+  return n;
+}
+
+void FixBsemShape::unpack_forward_comm(int n, int first, double *buf)
+{
+  double *th = atom->dvector[itheta];
+  for (int k = 0; k < n; k++) th[first + k] = buf[k];
+}
+
+int FixBsemShape::shape_of(int i) const
+{
+  return atom->ivector[ishape][i];
+}
+
+double FixBsemShape::theta(int i) const
+{
+  return atom->dvector[itheta][i];
+}
+
+double FixBsemShape::inertia(int i) const
+{
+  return atom->rmass[i] * shapes[atom->ivector[ishape][i] - 1].inertia_per_mass;
+}
+
+void FixBsemShape::global_vertices(int i, double *xy) const
+{
+  const BsemShape &s = shapes[atom->ivector[ishape][i] - 1];
+  const double th = atom->dvector[itheta][i];
+  const double c = std::cos(th), sn = std::sin(th);
+  const double x0 = atom->x[i][0], y0 = atom->x[i][1];
+  for (int k = 0; k < s.nvertex; k++) {
+    xy[2 * k] = x0 + (c * s.x[k] - sn * s.y[k]);
+    xy[2 * k + 1] = y0 + (sn * s.x[k] + c * s.y[k]);
+  }
+}
+
+double **FixBsemShape::history_array() const
+{
+  return atom->darray[ihist];
+}
+
+int *FixBsemShape::shape_vector() const
+{
+  return atom->ivector[ishape];
+}
+
+double *FixBsemShape::theta_vector() const
+{
+  return atom->dvector[itheta];
+}

@@ -1,0 +1,78 @@
+/* fix ID group bsem/shape FILE density RHO [thickness T] [history_slots N]
+
+   Shape templates and per-atom shape data of pybsem (docs/commands/fix_bsem_shape.md).
+   Creates two fix property/atom (IDs <ID>_PROPS and <ID>_HIST) holding
+     i_shape          shape index, 1-based as in the shape file (ghost yes)
+     d_theta          orientation (rad), local to global (ghost yes, forwarded every step)
+     d2_bsem_history  contact-history slots (contact_history.h; ghost no)
+   so that migration, restarts and read_data are LAMMPS' own. apply_properties() (called
+   from init() and from pair bsem's init_style) checks every atom's shape index and sets
+   rmass = density * area * thickness and radius = bounding radius.
+   Ghost orientations: this fix forward-communicates d_theta in setup_pre_force() and
+   pre_force(), i.e. after the positions and before the pair style computes. */
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(bsem/shape,FixBsemShape);
+// clang-format on
+#else
+#ifndef BSEM_FIX_BSEM_SHAPE_H
+#define BSEM_FIX_BSEM_SHAPE_H
+
+#include "fix.h"
+#include "shape_library.h"
+
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixBsemShape : public Fix {
+ public:
+  FixBsemShape(class LAMMPS *, int, char **);
+  ~FixBsemShape() override;
+  int setmask() override;
+  void post_constructor() override;
+  void init() override;
+  void setup_pre_force(int) override;
+  void pre_force(int) override;
+  void post_run() override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
+
+  // checks shape indices (error naming the atom id and value), sets rmass and radius of
+  // every local atom in the group, and the global a_min, m_min; collective
+  void apply_properties();
+
+  int nshapes() const { return (int) shapes.size(); }
+  const BsemShape &shape(int index1) const { return shapes[index1 - 1]; }    // 1-based
+  int shape_of(int i) const;          // shape index (1-based) of local or ghost atom i
+  double theta(int i) const;          // orientation of local or ghost atom i
+  double inertia(int i) const;        // rmass[i] * inertia_per_mass of its shape
+  // the 2*nvertex global coordinates X = s + R(theta) v of atom i's core vertices
+  void global_vertices(int i, double *xy) const;
+  double min_sphero_radius() const { return a_min; }    // over the shapes in use (all atoms)
+  double min_mass() const { return m_min; }             // over all atoms (after apply_properties)
+  double max_bounding_radius() const { return rb_max; } // over the shapes in use
+  double thickness() const { return thick; }
+  double density() const { return rho; }
+  const std::string &file() const { return path; }
+  int history_slots() const { return nslots; }
+  double **history_array() const;    // atom->darray of d2_bsem_history (nslots*NVALUE wide)
+  int *shape_vector() const;         // atom->ivector of i_shape
+  double *theta_vector() const;      // atom->dvector of d_theta
+
+ private:
+  std::string path;
+  double rho, thick;
+  int nslots;
+  std::vector<BsemShape> shapes;
+  double a_min, m_min, rb_max;
+  std::string id_props, id_hist;
+  int ishape, itheta, ihist;
+  void find_indices();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif

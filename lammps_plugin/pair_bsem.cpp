@@ -1,0 +1,424 @@
+/* pair_style bsem: particle-particle contacts of pybsem spheropolygons and disks
+   (docs/contact-model.md 2, 3, 6; docs/commands/pair_bsem.md). */
+#include "pair_bsem.h"
+
+#include "contact_geometry.h"
+#include "contact_history.h"
+#include "fix_bsem_shape.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "update.h"
+#include "utils.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+namespace {
+// the paper's table 1 (Computers and Geotechnics 113 (2019) 103087)
+constexpr double DEFAULT_KN = 6.0e8;
+constexpr double DEFAULT_KT = 1.2e7;
+constexpr double DEFAULT_MU = 0.5;
+constexpr double DEFAULT_DAMP_NORMAL = 0.0;
+constexpr double DEFAULT_DT_SAFETY = 0.2;
+}    // namespace
+
+PairBsem::PairBsem(LAMMPS *lmp) :
+    Pair(lmp), safety(DEFAULT_DT_SAFETY), fshape(nullptr), history(nullptr), n_extreme(0),
+    worst_ratio(0.0), records_at(-1)
+{
+  single_enable = 0;
+  restartinfo = 1;
+  one_coeff = 1;
+  no_virial_fdotr_compute = 1;
+  finitecutflag = 1;
+  claw.kn = DEFAULT_KN;
+  claw.kt = DEFAULT_KT;
+  claw.mu = DEFAULT_MU;
+  claw.damp_normal = DEFAULT_DAMP_NORMAL;
+}
+
+PairBsem::~PairBsem()
+{
+  delete history;
+  if (allocated) {
+    memory->destroy(setflag);
+    memory->destroy(cutsq);
+  }
+}
+
+void PairBsem::allocate()
+{
+  allocated = 1;
+  const int n = atom->ntypes;
+  memory->create(setflag, n + 1, n + 1, "pair:setflag");
+  memory->create(cutsq, n + 1, n + 1, "pair:cutsq");
+  for (int i = 1; i <= n; i++)
+    for (int j = i; j <= n; j++) setflag[i][j] = 0;
+}
+
+/* pair_style bsem kn KN kt KT mu MU [damp_normal ZETA] [dt_safety S] */
+void PairBsem::settings(int narg, char **arg)
+{
+  ContactLaw law;
+  law.kn = DEFAULT_KN;
+  law.kt = DEFAULT_KT;
+  law.mu = DEFAULT_MU;
+  law.damp_normal = DEFAULT_DAMP_NORMAL;
+  double s = DEFAULT_DT_SAFETY;
+  int iarg = 0;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (key == "history_slots")
+      error->all(FLERR, "pair_style bsem: history_slots is a keyword of fix bsem/shape (the fix "
+                        "that owns the per-atom history array)");
+    if (key != "kn" && key != "kt" && key != "mu" && key != "damp_normal" && key != "dt_safety")
+      error->all(FLERR,
+                 "pair_style bsem: unknown keyword {} (known: kn kt mu damp_normal dt_safety)", key);
+    if (iarg + 1 >= narg) error->all(FLERR, "pair_style bsem: keyword {} needs a value", key);
+    const double val = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    if (!std::isfinite(val)) error->all(FLERR, "pair_style bsem: {} must be finite, got {}", key, arg[iarg + 1]);
+    if (key == "kn") {
+      if (!(val > 0.0)) error->all(FLERR, "pair_style bsem: kn must be > 0, got {}", arg[iarg + 1]);
+      law.kn = val;
+    } else if (key == "kt") {
+      if (val < 0.0) error->all(FLERR, "pair_style bsem: kt must be >= 0, got {}", arg[iarg + 1]);
+      law.kt = val;
+    } else if (key == "mu") {
+      if (val < 0.0) error->all(FLERR, "pair_style bsem: mu must be >= 0, got {}", arg[iarg + 1]);
+      law.mu = val;
+    } else if (key == "damp_normal") {
+      if (val < 0.0)
+        error->all(FLERR, "pair_style bsem: damp_normal must be >= 0, got {}", arg[iarg + 1]);
+      law.damp_normal = val;
+    } else {
+      if (!(val > 0.0))
+        error->all(FLERR, "pair_style bsem: dt_safety must be > 0, got {}", arg[iarg + 1]);
+      s = val;
+    }
+    iarg += 2;
+  }
+  claw = law;
+  safety = s;
+}
+
+/* pair_coeff * *  (one material) */
+void PairBsem::coeff(int narg, char **arg)
+{
+  if (narg != 2)
+    error->all(FLERR, "pair_coeff for pair_style bsem takes no parameters: use pair_coeff * * "
+                      "(the material is set by pair_style bsem)");
+  if (!allocated) allocate();
+  int ilo, ihi, jlo, jhi;
+  utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
+  utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++)
+    for (int j = std::max(jlo, i); j <= jhi; j++) {
+      setflag[i][j] = 1;
+      count++;
+    }
+  if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+}
+
+void PairBsem::init_style()
+{
+  if (force->newton_pair)
+    error->all(FLERR, "pair_style bsem requires newton off (use the command 'newton off'): "
+                      "each rank computes its local atoms' contacts with ghosts itself");
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "pair_style bsem requires atom_style sphere");
+  if (comm->ghost_velocity == 0)
+    error->all(FLERR, "pair_style bsem requires ghost velocities: use comm_modify vel yes");
+
+  auto fixes = modify->get_fix_by_style("^bsem/shape$");
+  if (fixes.size() != 1)
+    error->all(FLERR, "pair_style bsem requires exactly one fix bsem/shape, found {}", fixes.size());
+  fshape = dynamic_cast<FixBsemShape *>(fixes[0]);
+  if (!fshape) error->all(FLERR, "pair_style bsem: fix bsem/shape is not the pybsem one");
+
+  // masses and radii now, before the neighbour cutoff and the time-step guard need them
+  // (pair init runs before fix init)
+  fshape->apply_properties();
+  check_time_step();
+
+  delete history;
+  history = new ContactHistory(lmp, fshape);
+
+  neighbor->add_request(this, NeighConst::REQ_SIZE);
+}
+
+void PairBsem::check_time_step()
+{
+  const double m_min = fshape->min_mass();
+  if (!(m_min > 0.0)) return;    // no atoms yet
+  const double dt = update->dt;
+  const double limit = safety * 2.0 * std::sqrt(m_min / claw.kn);
+  if (dt > limit)
+    error->all(FLERR,
+               "pair_style bsem: time step dt = {:.6g} s exceeds dt_safety * 2 sqrt(m_min/kn) = "
+               "{:.6g} * 2 sqrt({:.6g} kg / {:.6g} N/m) = {:.6g} s; reduce the timestep "
+               "(or raise dt_safety)",
+               dt, safety, m_min, claw.kn, limit);
+}
+
+double PairBsem::init_one(int i, int j)
+{
+  if (setflag[i][j] == 0) setflag[i][j] = setflag[j][i];
+  // size-based list: the largest contact distance of two particles in use
+  return 2.0 * fshape->max_bounding_radius();
+}
+
+void PairBsem::setup()
+{
+  n_extreme = 0;
+  worst_ratio = 0.0;
+}
+
+void PairBsem::report_extremes()
+{
+  bigint n = n_extreme, ntotal = 0;
+  double w = worst_ratio, wmax = 0.0;
+  MPI_Allreduce(&n, &ntotal, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  MPI_Allreduce(&w, &wmax, 1, MPI_DOUBLE, MPI_MAX, world);
+  if (ntotal > 0 && comm->me == 0)
+    error->warning(FLERR,
+                   "pair_style bsem: {} contact evaluation(s) this run with an overlap beyond "
+                   "the smaller sphero-radius (delta > min(a1, a2)); largest delta/a = {:.6g}. "
+                   "The time step may be too large or kn too small",
+                   ntotal, wmax);
+  n_extreme = 0;
+  worst_ratio = 0.0;
+}
+
+void PairBsem::finish() {}
+
+void PairBsem::build_vertex_cache()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  const int *sh = fshape->shape_vector();
+  voff.resize(nall + 1);
+  vrc.resize(nall);
+  int total = 0;
+  for (int i = 0; i < nall; i++) {
+    voff[i] = total;
+    const BsemShape &s = fshape->shape(sh[i]);
+    if (!s.is_disk()) total += s.nvertex;
+  }
+  voff[nall] = total;
+  vxy.resize(2 * (size_t) total + 2);
+  for (int i = 0; i < nall; i++) {
+    const BsemShape &s = fshape->shape(sh[i]);
+    vrc[i] = s.bounding_radius - s.sphero_radius;
+    if (!s.is_disk()) fshape->global_vertices(i, &vxy[2 * (size_t) voff[i]]);
+  }
+}
+
+void PairBsem::compute(int eflag, int vflag)
+{
+  ev_init(eflag, vflag);
+  records.clear();
+  records_at = update->ntimestep;
+
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double **omega = atom->omega;
+  double **torque = atom->torque;
+  double *rmass = atom->rmass;
+  double *radius = atom->radius;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int *sh = fshape->shape_vector();
+  const double dt = update->dt;
+  const bool hist = claw.has_history();
+  if (hist) history->refresh();
+
+  // global cores of every polygon (local and ghost); disks use their centre x[i]
+  int npoly = 0;
+  for (int i = 0; i < nall && npoly == 0; i++)
+    if (!fshape->shape(sh[i]).is_disk()) npoly++;
+  if (npoly)
+    build_vertex_cache();
+  else
+    vrc.assign(nall, 0.0);
+
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const int *jlist = firstneigh[i];
+    const int jnum = numneigh[i];
+    for (int jj = 0; jj < jnum; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      // canonical order: P has the lower id, so that every rank does the same arithmetic
+      const int P = (tag[i] < tag[j]) ? i : j;
+      const int Q = (P == i) ? j : i;
+      const double dx = x[Q][0] - x[P][0], dy = x[Q][1] - x[P][1];
+      const double radsum = radius[P] + radius[Q];
+      if (dx * dx + dy * dy > radsum * radsum * (1.0 + 1e-9)) continue;
+
+      const BsemShape &shP = fshape->shape(sh[P]);
+      const BsemShape &shQ = fshape->shape(sh[Q]);
+      const double *xyP = shP.is_disk() ? x[P] : &vxy[2 * (size_t) voff[P]];
+      const double *xyQ = shQ.is_disk() ? x[Q] : &vxy[2 * (size_t) voff[Q]];
+      const double sP[2] = {x[P][0], x[P][1]}, sQ[2] = {x[Q][0], x[Q][1]};
+      const double aP = shP.sphero_radius, aQ = shQ.sphero_radius;
+      const double amin = std::min(aP, aQ);
+      const double meff = rmass[P] * rmass[Q] / (rmass[P] + rmass[Q]);
+      const bool Plocal = P < nlocal, Qlocal = Q < nlocal;
+
+      auto on_contact = [&](const bsem::PairContact &c) {
+        const int A = c.dir ? Q : P;    // the first particle (vertex owner)
+        const int B = c.dir ? P : Q;
+        const bool Alocal = c.dir ? Qlocal : Plocal, Blocal = c.dir ? Plocal : Qlocal;
+        const double r1[2] = {c.p[0] - x[A][0], c.p[1] - x[A][1]};
+        const double r2[2] = {c.p[0] - x[B][0], c.p[1] - x[B][1]};
+        const double vrel[2] = {(v[A][0] + (-omega[A][2] * r1[1])) - (v[B][0] + (-omega[B][2] * r2[1])),
+                                (v[A][1] + omega[A][2] * r1[0]) - (v[B][1] + omega[B][2] * r2[0])};
+        double F[2];
+        if (hist) {
+          // both atoms hold the same (code, dir, xi); use the local one(s)
+          double *xiA = Alocal ? history->find_or_add(A, (double) tag[B], c.code, c.dir) : nullptr;
+          double xi = xiA ? *xiA : 0.0;
+          double *xiB = nullptr;
+          if (Blocal) {
+            xiB = history->find_or_add(B, (double) tag[A], c.code, c.dir);
+            if (!xiA) xi = *xiB;
+          }
+          contact_force(claw, c.delta, c.N, vrel, meff, dt, &xi, F);
+          if (xiA && !update->setupflag) *xiA = xi;
+          if (xiB && !update->setupflag) *xiB = xi;
+        } else {
+          contact_force(claw, c.delta, c.N, vrel, meff, dt, nullptr, F);
+        }
+        if (Alocal) {
+          f[A][0] += F[0];
+          f[A][1] += F[1];
+          torque[A][2] += r1[0] * F[1] - r1[1] * F[0];
+        }
+        if (Blocal) {
+          f[B][0] -= F[0];
+          f[B][1] -= F[1];
+          torque[B][2] += r2[0] * (-F[1]) - r2[1] * (-F[0]);
+        }
+        if (c.delta > amin && Plocal) {
+          n_extreme++;
+          worst_ratio = std::max(worst_ratio, c.delta / amin);
+        }
+        const BsemShape &shA = c.dir ? shQ : shP;
+        const BsemShape &shB = c.dir ? shP : shQ;
+        if (Alocal) {
+          ContactRecord r;
+          r.id = tag[A];
+          r.partner = tag[B];
+          r.p[0] = c.p[0];
+          r.p[1] = c.p[1];
+          r.f[0] = F[0];
+          r.f[1] = F[1];
+          r.role = shA.is_disk() ? BSEM_ROLE_DISK : BSEM_ROLE_ACTIVE;
+          r.vertex = c.v;
+          r.edge = -1;
+          r.delta = c.delta;
+          records.push_back(r);
+        }
+        if (Blocal) {
+          ContactRecord r;
+          r.id = tag[B];
+          r.partner = tag[A];
+          r.p[0] = c.p[0];
+          r.p[1] = c.p[1];
+          r.f[0] = -F[0];
+          r.f[1] = -F[1];
+          if (shB.is_disk()) {
+            r.role = BSEM_ROLE_DISK;
+            r.vertex = 0;
+            r.edge = -1;
+          } else if (c.edge >= 0) {
+            r.role = BSEM_ROLE_PASSIVE;
+            r.vertex = -1;
+            r.edge = c.edge;
+          } else {
+            r.role = BSEM_ROLE_ACTIVE;
+            r.vertex = c.w;
+            r.edge = -1;
+          }
+          r.delta = c.delta;
+          records.push_back(r);
+        }
+      };
+
+      bsem::PairContactError err;
+      if (!bsem::for_each_pair_contact(xyP, shP.nvertex, sP, vrc[P], aP, xyQ, shQ.nvertex, sQ,
+                                       vrc[Q], aQ, on_contact, err)) {
+        const int A = err.dir ? Q : P, B = err.dir ? P : Q;
+        error->one(FLERR,
+                   "vertex {} of particle {} inside the core of particle {}: time step too "
+                   "large or kn too small",
+                   err.vertex, tag[A], tag[B]);
+      }
+    }
+  }
+
+  if (hist)
+    for (int i = 0; i < nlocal; i++) history->end_step(i, 1.0);
+}
+
+void PairBsem::write_restart(FILE *fp)
+{
+  write_restart_settings(fp);
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) fwrite(&setflag[i][j], sizeof(int), 1, fp);
+}
+
+void PairBsem::read_restart(FILE *fp)
+{
+  read_restart_settings(fp);
+  allocate();
+  const int me = comm->me;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      if (me == 0) utils::sfread(FLERR, &setflag[i][j], sizeof(int), 1, fp, nullptr, error);
+      MPI_Bcast(&setflag[i][j], 1, MPI_INT, 0, world);
+    }
+}
+
+void PairBsem::write_restart_settings(FILE *fp)
+{
+  const double vals[5] = {claw.kn, claw.kt, claw.mu, claw.damp_normal, safety};
+  fwrite(vals, sizeof(double), 5, fp);
+}
+
+void PairBsem::read_restart_settings(FILE *fp)
+{
+  double vals[5];
+  if (comm->me == 0) utils::sfread(FLERR, vals, sizeof(double), 5, fp, nullptr, error);
+  MPI_Bcast(vals, 5, MPI_DOUBLE, 0, world);
+  claw.kn = vals[0];
+  claw.kt = vals[1];
+  claw.mu = vals[2];
+  claw.damp_normal = vals[3];
+  safety = vals[4];
+}
+
+double PairBsem::memory_usage()
+{
+  double bytes = Pair::memory_usage();
+  bytes += (double) vxy.capacity() * sizeof(double);
+  bytes += (double) voff.capacity() * sizeof(int) + (double) vrc.capacity() * sizeof(double);
+  bytes += (double) records.capacity() * sizeof(ContactRecord);
+  return bytes;
+}

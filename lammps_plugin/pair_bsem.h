@@ -1,0 +1,82 @@
+/* pair_style bsem kn KN kt KT mu MU [damp_normal ZETA] [dt_safety S]
+   pair_coeff * *
+
+   Particle-particle contacts of pybsem spheropolygons and disks (docs/contact-model.md
+   2, 3, 6; docs/commands/pair_bsem.md). Half neighbour list, size-based cutoff,
+   newton off. */
+#ifdef PAIR_CLASS
+// clang-format off
+PairStyle(bsem,PairBsem);
+// clang-format on
+#else
+#ifndef BSEM_PAIR_BSEM_H
+#define BSEM_PAIR_BSEM_H
+
+#include "pair.h"
+
+#include "contact_law.h"
+#include "contact_record.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class ContactHistory;
+class FixBsemShape;
+
+class PairBsem : public Pair {
+ public:
+  PairBsem(class LAMMPS *);
+  ~PairBsem() override;
+  void compute(int, int) override;
+  void settings(int, char **) override;
+  void coeff(int, char **) override;
+  void init_style() override;
+  double init_one(int, int) override;
+  void setup() override;
+  void finish() override;
+  void write_restart(FILE *) override;
+  void read_restart(FILE *) override;
+  void write_restart_settings(FILE *) override;
+  void read_restart_settings(FILE *) override;
+  double memory_usage() override;
+
+  // this style's contact law (the walls and the bar may use it)
+  const ContactLaw &law() const { return claw; }
+  double dt_safety() const { return safety; }
+  // the contacts of the last force evaluation, one per local particle and contact
+  const std::vector<ContactRecord> &contact_records() const { return records; }
+  // the timestep of that evaluation (-1 before the first)
+  bigint records_step() const { return records_at; }
+  FixBsemShape *shape_fix() const { return fshape; }
+  // over the current run: contacts with delta > min(a1, a2) (this rank), largest delta/a
+  bigint extreme_count() const { return n_extreme; }
+  double extreme_ratio() const { return worst_ratio; }
+  // collective: warns (rank 0) with the run's count and largest delta/a, then resets
+  void report_extremes();
+
+ protected:
+  ContactLaw claw;
+  double safety;
+  FixBsemShape *fshape;
+  ContactHistory *history;
+  std::vector<ContactRecord> records;
+
+  // global core coordinates of every local and ghost atom for the current evaluation
+  std::vector<double> vxy;       // interleaved x, y
+  std::vector<int> voff;         // atom i's vertices start at vxy[2*voff[i]]
+  std::vector<double> vrc;       // core circumradius of atom i's shape
+
+  bigint n_extreme;
+  double worst_ratio;
+  bigint records_at;
+
+  void allocate();
+  void build_vertex_cache();
+  void check_time_step();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif
