@@ -1,0 +1,861 @@
+"""``python -m pybsem.stress``: contact dumps -> sub-particle stress fields (HDF5, figures).
+
+Reads one or more contact dumps (``docs/dump-format.md``), computes the stress field of
+every requested particle with the BEM (``pybsem.solver.StressSolver``, one solver per
+shape, reused for every particle of that shape and every dump) and writes one HDF5 file
+(``docs/hdf5-format.md``). ``--plot`` draws the paper's figures 16-18 (sigma_xx, tau_xy,
+sigma_yy and the maximum principal stress over the packing). Under ``mpiexec -n K`` the
+particles are spread over the ranks and rank 0 writes the same file as a 1-rank run.
+
+The command page is ``docs/stress-command.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import math
+import os
+import sys
+import tempfile
+import textwrap
+import time
+import traceback
+
+import numpy as np
+
+from . import dump as _dump
+from ._progress import Progress
+from .shapes import Shape
+
+__all__ = ["main", "build_parser", "parse_particle_list", "ShapeOperator",
+           "principal_stresses", "rotate_stress", "QUANTITIES"]
+
+PROG = "python -m pybsem.stress"
+QUANTITIES = ("sigma", "principal", "max_principal")
+POINT_MODES = ("grid", "line", "centre")
+HDF5_FORMAT_VERSION = 1
+
+
+class UsageError(Exception):
+    """A user error (bad option, bad dump): exit code 2."""
+
+
+class ComputeError(Exception):
+    """A failure while computing (solver): exit code 1."""
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def pybsem_version() -> str:
+    try:
+        import pybsem  # noqa: F401
+
+        v = getattr(pybsem, "__version__", None)
+        if v:
+            return str(v)
+    except Exception:  # pragma: no cover - the package may be half-written
+        pass
+    try:
+        from importlib.metadata import version
+
+        return version("pybsem")
+    except Exception:
+        return "unknown"
+
+
+def parse_particle_list(spec: str) -> list:
+    """``"1,5,7-9"`` -> [1, 5, 7, 8, 9] (sorted, unique)."""
+    out = set()
+    for part in spec.replace(" ", "").split(","):
+        if not part:
+            continue
+        try:
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1) if part[0] != "-" else (None, None)
+                lo, hi = int(lo), int(hi)
+                if hi < lo:
+                    raise ValueError
+                out.update(range(lo, hi + 1))
+            else:
+                out.add(int(part))
+        except (TypeError, ValueError):
+            raise UsageError(f"--particles: bad item {part!r} (expected e.g. 1,5,7-9)") from None
+    if not out:
+        raise UsageError("--particles: empty list")
+    bad = [i for i in out if i <= 0]
+    if bad:
+        raise UsageError(f"--particles: ids must be > 0, got {bad[0]}")
+    return sorted(out)
+
+
+def rotate_stress(sigma: np.ndarray, theta) -> np.ndarray:
+    """Rotate (m, 3) [sxx, syy, sxy] from the local to the global frame: R s R^T,
+    R = R(theta)."""
+    c, s = math.cos(theta), math.sin(theta)
+    sxx, syy, sxy = sigma[:, 0], sigma[:, 1], sigma[:, 2]
+    c2, s2, cs = c * c, s * s, c * s
+    out = np.empty_like(sigma)
+    out[:, 0] = c2 * sxx + s2 * syy - 2.0 * cs * sxy
+    out[:, 1] = s2 * sxx + c2 * syy + 2.0 * cs * sxy
+    out[:, 2] = cs * (sxx - syy) + (c2 - s2) * sxy
+    return out
+
+
+def principal_stresses(sigma: np.ndarray):
+    """(m, 2) [sigma_1, sigma_2] (sigma_1 >= sigma_2, tension positive) and the angle (rad,
+    in (-pi/2, pi/2]) of the sigma_1 direction from the x axis of sigma's frame."""
+    sxx, syy, sxy = sigma[:, 0], sigma[:, 1], sigma[:, 2]
+    c = 0.5 * (sxx + syy)
+    r = np.hypot(0.5 * (sxx - syy), sxy)
+    pr = np.column_stack([c + r, c - r])
+    ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return pr, ang
+
+
+def _launched_under_mpi() -> bool:
+    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MPI_LOCALNRANKS", "PMIX_SIZE"):
+        v = os.environ.get(var)
+        if v is not None:
+            try:
+                if int(v) > 1:
+                    return True
+            except ValueError:
+                pass
+    return False
+
+
+def mpi_world():
+    """COMM_WORLD when started by mpiexec with more than one rank, else None.
+
+    mpi4py is imported only then (a plain run never initialises MPI)."""
+    if not _launched_under_mpi():
+        return None
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    return comm if comm.Get_size() > 1 else None
+
+
+# ------------------------------------------------------------------ the per-shape operator
+
+
+def _import_bem():
+    try:
+        from . import geometry, solver
+    except ImportError as exc:  # pragma: no cover - depends on the BEM library's state
+        raise ComputeError(f"the BEM library (pybsem.solver, pybsem.geometry) cannot be "
+                           f"imported: {exc}") from exc
+    return geometry, solver
+
+
+class ShapeOperator:
+    """One shape's BEM solver and its fixed evaluation points (local frame).
+
+    ``points`` (m, 2), ``trusted`` (m,) bool; :meth:`stress` maps one particle's contacts
+    (a :class:`pybsem.dump.LocalContacts`) to sigma (m, 3), local frame, Pa.
+    """
+
+    def __init__(self, shape: Shape, *, shear_modulus, poisson, plane="strain",
+                 scheme=None, element_length=None, disk_elements=300, points="grid",
+                 grid=41, line_angle=0.0, trusted_only=False):
+        geometry, solver_mod = _import_bem()
+        self.shape = shape
+        self.plane = plane
+        nu = float(poisson)
+        if plane == "stress":
+            nu = nu / (1.0 + nu)  # plane stress = plane strain with nu / (1 + nu)
+        self.nu_effective = nu
+        if shape.is_disk:
+            geom = geometry.Disk(shape.sphero_radius, n_elements=int(disk_elements))
+        elif shape.n_vertices == 2:
+            raise ComputeError(f"shape {shape.name!r}: two-vertex shapes (rounded segments) "
+                               "are not supported by the BEM")
+        else:
+            geom = geometry.Spheropolygon(shape.vertices, shape.sphero_radius)
+        self.geometry = geom
+        kwargs = dict(shear_modulus=float(shear_modulus), poisson=nu,
+                      element_length=element_length)
+        params = inspect.signature(solver_mod.StressSolver).parameters
+        self.scheme = scheme
+        if scheme is not None:
+            if "scheme" not in params:
+                raise UsageError("--scheme: this BEM library has no coupling schemes")
+            kwargs["scheme"] = scheme
+        if shape.is_disk and element_length is not None:
+            kwargs["element_length"] = element_length
+        self.solver = solver_mod.StressSolver(geom, **kwargs)
+        if self.scheme is None:
+            self.scheme = str(getattr(self.solver, "scheme", "default"))
+        self.boundary = getattr(self.solver, "boundary", None)
+        if self.boundary is None:
+            self.boundary = geom.boundary(element_length)
+        self.n_elements = int(np.asarray(self.solver.element_lengths).shape[0])
+        self.points = self._make_points(points, int(grid), float(line_angle))
+        self.trusted = np.asarray(self.solver.trusted(self.points), dtype=bool)
+        if trusted_only:
+            self.points = np.ascontiguousarray(self.points[self.trusted])
+            self.trusted = np.ones(self.points.shape[0], bool)
+        if self.points.shape[0] == 0:
+            raise UsageError(f"shape {shape.name!r}: no evaluation point inside the BEM "
+                             "boundary (increase --grid)")
+        self.points.setflags(write=False)
+        self.trusted.setflags(write=False)
+        self.point_mode = points
+        self._tri = None
+
+    def _inside(self, pts):
+        # strictly inside the BEM boundary, a hair away from it
+        margin = 1e-9 * self.shape.bounding_radius
+        return self.boundary.contains(pts, margin=margin)
+
+    def _make_points(self, mode, n, line_angle_deg):
+        rb = self.shape.bounding_radius
+        if mode == "centre":
+            return np.zeros((1, 2))
+        if n < 2:
+            raise UsageError(f"--grid must be >= 2, got {n}")
+        if mode == "grid":
+            g = np.linspace(-rb, rb, n)
+            X, Y = np.meshgrid(g, g)
+            pts = np.column_stack([X.ravel(), Y.ravel()])
+            # plus a ring just inside the trusted outline, spaced like the grid, so that
+            # the trusted area is covered up to its edge (smooth figures)
+            ring = self._outline_ring(g[1] - g[0])
+            pts = np.vstack([pts, ring])
+        elif mode == "line":
+            t = math.radians(line_angle_deg)
+            s = np.linspace(-rb, rb, n)
+            pts = np.column_stack([s * math.cos(t), s * math.sin(t)])
+        else:  # pragma: no cover - argparse choices
+            raise UsageError(f"--points: unknown mode {mode!r}")
+        return np.ascontiguousarray(pts[self._inside(pts)])
+
+    def _outline_ring(self, step):
+        outline = self.trusted_outline()
+        c = outline.mean(axis=0) * 0.0
+        inset = 1.0 - 1e-9
+        pts = []
+        for a, b in zip(outline[:-1], outline[1:]):
+            k = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
+            t = np.arange(k)[:, None] / k
+            pts.append(a + t * (b - a))
+        ring = np.vstack(pts)
+        return c + inset * (ring - c)
+
+    def stress(self, lc, thickness: float = 1.0):
+        """sigma (m, 3) local frame, and the load imbalance (force (2,) local frame,
+        moment about the centroid) of the contact forces per unit thickness."""
+        f = np.asarray(lc.forces, dtype=float) / float(thickness)
+        p = np.asarray(lc.points, dtype=float)
+        if len(lc) == 0:
+            sigma = np.zeros((self.points.shape[0], 3))
+        else:
+            sigma = self.solver.stress(self.points, forces=f, at=p, roles=list(lc.role),
+                                       vertices=np.asarray(lc.vertex),
+                                       edges=np.asarray(lc.edge))
+        sigma = np.asarray(sigma, dtype=float).reshape(self.points.shape[0], 3)
+        imb_f, imb_m = self.imbalance(f, p, lc)
+        return sigma, imb_f, imb_m
+
+    def imbalance(self, f, p, lc):
+        fn = getattr(self.solver, "imbalance", None)
+        if callable(fn) and len(lc):
+            try:
+                res = fn(forces=f, at=p, roles=list(lc.role), vertices=np.asarray(lc.vertex),
+                         edges=np.asarray(lc.edge))
+                force, moment = _unpack_imbalance(res)
+                return np.asarray(force, float).reshape(2), float(moment)
+            except TypeError:
+                pass
+        if len(lc) == 0:
+            return np.zeros(2), 0.0
+        force = f.sum(axis=0)
+        moment = float(np.sum(p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]))
+        return force, moment
+
+    def triangles(self):
+        """Triangles (t, 3) of the grid points with at least one trusted corner (for plots,
+        drawn clipped to :meth:`trusted_outline`)."""
+        if self._tri is None:
+            if self.point_mode != "grid" or self.points.shape[0] < 3:
+                self._tri = np.zeros((0, 3), np.int64)
+            else:
+                from matplotlib.tri import Triangulation
+
+                t = Triangulation(self.points[:, 0], self.points[:, 1]).triangles
+                self._tri = t[np.any(self.trusted[t], axis=1)]
+        return self._tri
+
+    def trusted_outline(self) -> np.ndarray:
+        """The boundary of the trusted area (closed polygon, local frame): the core polygon,
+        or for a disk the circle of radius R - l/2."""
+        if self.shape.is_disk:
+            r = self.shape.sphero_radius - 0.5 * float(np.mean(self.solver.element_lengths))
+            t = np.linspace(0.0, 2.0 * math.pi, 181)
+            return r * np.column_stack([np.cos(t), np.sin(t)])
+        v = self.shape.vertices
+        return np.vstack([v, v[:1]])
+
+
+def _unpack_imbalance(res):
+    if isinstance(res, dict):
+        force = res.get("force", res.get("net_force"))
+        moment = res.get("moment", res.get("net_moment"))
+        return force, moment
+    if hasattr(res, "force") and hasattr(res, "moment"):
+        return res.force, res.moment
+    force, moment = res
+    return force, moment
+
+
+def shape_key(shape: Shape):
+    return (shape.name, shape.sphero_radius, shape.vertices.shape, shape.vertices.tobytes())
+
+
+# ----------------------------------------------------------------------------- the command
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description=textwrap.fill(
+            "Compute the sub-particle stress field of every particle of one or more contact "
+            "dumps (docs/dump-format.md) with the boundary element method, and write them to "
+            "one HDF5 file (docs/hdf5-format.md). Stresses in Pa, tension positive, forces "
+            "per unit thickness (the dump's forces divided by its material thickness). One "
+            "BEM solver per shape, reused for every particle of that shape and every dump; "
+            "the evaluation points are fixed per shape (local frame).", 79),
+        epilog=(
+            "examples:\n"
+            f"  {PROG} out/contacts.dump -o results.h5 --plot\n"
+            f"  {PROG} 'out/contacts_*.dump' --particles 1,5,7-9 --grid 61\n"
+            f"  {PROG} out/contacts.dump --points centre --quantity max_principal\n"
+            f"  mpiexec -n 4 {PROG} out/contacts.dump -o results.h5\n"
+            "\n"
+            "exit status: 0 success, 2 bad usage or a malformed dump (the message names the\n"
+            "file and the line), 1 a failure while computing. No partial output is left.\n"
+            "See docs/stress-command.md."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("dumps", nargs="+", metavar="DUMP",
+                   help="contact dump files or quoted glob patterns (one snapshot each)")
+    p.add_argument("-o", "--output", default="results.h5",
+                   help="HDF5 file to write (default results.h5), written atomically")
+    g = p.add_argument_group("evaluation points (fixed per shape, local frame)")
+    g.add_argument("--points", choices=POINT_MODES, default="grid",
+                   help="grid: N x N over the shape's bounding box clipped to the BEM "
+                        "boundary (default); line: N points on a line through the centroid; "
+                        "centre: the centroid only")
+    g.add_argument("--grid", type=int, default=41, metavar="N",
+                   help="grid size N (points per side for grid, along the line for line; "
+                        "default 41)")
+    g.add_argument("--line-angle", type=float, default=0.0, metavar="DEG",
+                   help="angle of the line from the local x axis, degrees (default 0)")
+    g.add_argument("--trusted-only", action="store_true",
+                   help="keep only the trusted points (inside the core polygon; disks: radius "
+                        "R - l/2)")
+    g = p.add_argument_group("selection and output")
+    g.add_argument("--particles", metavar="LIST",
+                   help="particle ids to compute, e.g. 1,5,7-9 (default: all)")
+    g.add_argument("--quantity", default="sigma,principal", metavar="Q[,Q...]",
+                   help="what to store: sigma (local and global tensors), principal "
+                        "(sigma_1, sigma_2 and the angle), max_principal (sigma_1 only); "
+                        "comma-separated (default sigma,principal)")
+    g.add_argument("--plot", action="store_true",
+                   help="also draw sigma_xx, tau_xy, sigma_yy and the max principal stress "
+                        "over the packing (global frame, trusted areas), one PNG each next to "
+                        "the output file")
+    g.add_argument("--require-quasistatic", action="store_true",
+                   help="refuse a dump whose QUASISTATIC flag is 0 (default: warn)")
+    g.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress and no summary on stderr (warnings and errors remain)")
+    g = p.add_argument_group("BEM")
+    g.add_argument("--scheme", default=None,
+                   help="contact-force to traction coupling scheme of the BEM library "
+                        "(default: the library's default, the paper's)")
+    g.add_argument("--shear-modulus", type=float, default=2e9, metavar="G",
+                   help="shear modulus, Pa (default 2e9, the paper's)")
+    g.add_argument("--poisson", type=float, default=0.2, metavar="NU",
+                   help="Poisson's ratio (default 0.2)")
+    g.add_argument("--plane", choices=("strain", "stress"), default="strain",
+                   help="plane strain (default) or plane stress (nu -> nu/(1+nu)); the "
+                        "stress of a traction-loaded particle depends on neither")
+    g.add_argument("--element-length", type=float, default=None, metavar="L",
+                   help="boundary element length, m (default: the sphero-radius, the "
+                        "paper's rule; disks: --disk-elements)")
+    g.add_argument("--disk-elements", type=int, default=300, metavar="N",
+                   help="elements on a disk's inscribed polygon (default 300, the paper's)")
+    return p
+
+
+def _parse_quantities(spec):
+    qs = [q.strip() for q in spec.split(",") if q.strip()]
+    bad = [q for q in qs if q not in QUANTITIES]
+    if bad or not qs:
+        raise UsageError(f"--quantity: unknown {bad[0] if bad else spec!r} (choose from "
+                         f"{', '.join(QUANTITIES)})")
+    return [q for q in QUANTITIES if q in qs]
+
+
+def _say(args, rank, msg):
+    if rank == 0 and not args.quiet:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def _warn(rank, msg):
+    if rank == 0:
+        print(f"{PROG}: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _prepare(args, rank):
+    """Read the dumps, select particles, check options: (paths, dumps, tasks, quantities)."""
+    if args.grid < 1:
+        raise UsageError(f"--grid must be >= 1, got {args.grid}")
+    if not args.shear_modulus > 0:
+        raise UsageError(f"--shear-modulus must be > 0, got {args.shear_modulus}")
+    if not -1.0 < args.poisson < 0.5:
+        raise UsageError(f"--poisson must be in (-1, 0.5), got {args.poisson}")
+    if args.element_length is not None and not args.element_length > 0:
+        raise UsageError(f"--element-length must be > 0, got {args.element_length}")
+    if args.disk_elements < 3:
+        raise UsageError(f"--disk-elements must be >= 3, got {args.disk_elements}")
+    quantities = _parse_quantities(args.quantity)
+    out_dir = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(out_dir):
+        raise UsageError(f"-o {args.output}: the directory {out_dir} does not exist")
+    paths = _dump.expand_dump_paths(args.dumps)
+    dumps = [_dump.read_dump(p) for p in paths]
+    wanted = parse_particle_list(args.particles) if args.particles else None
+    tasks = []
+    for k, d in enumerate(dumps):
+        if d.quasistatic["flag"] != 1:
+            msg = (f"{paths[k]}: the dump is not quasi-static (QUASISTATIC flag 0: "
+                   f"max |F| {d.quasistatic['max_force']:.3g} N, max |v| "
+                   f"{d.quasistatic['max_velocity']:.3g} m/s); the BEM stress assumes "
+                   "equilibrium")
+            if args.require_quasistatic:
+                raise UsageError(msg)
+            _warn(rank, msg)
+        ids = d.particles["id"]
+        sel = ids if wanted is None else np.intersect1d(ids, wanted)
+        for pid in sel.tolist():
+            tasks.append((k, int(pid)))
+    if wanted is not None:
+        present = set(pid for _, pid in tasks)
+        missing = [i for i in wanted if i not in present]
+        if missing:
+            raise UsageError(f"--particles: id {missing[0]} is in none of the dumps "
+                             f"({len(missing)} missing)")
+    return paths, dumps, tasks, quantities
+
+
+def _build_operators(args, dumps, tasks):
+    """ShapeOperator per distinct shape used by the tasks (same order on every rank)."""
+    ops, skipped_shapes = {}, {}
+    for k, pid in tasks:
+        shape = dumps[k].shape_of(pid)
+        key = shape_key(shape)
+        if key in ops or key in skipped_shapes:
+            continue
+        try:
+            ops[key] = ShapeOperator(
+                shape, shear_modulus=args.shear_modulus, poisson=args.poisson,
+                plane=args.plane, scheme=args.scheme, element_length=args.element_length,
+                disk_elements=args.disk_elements, points=args.points, grid=args.grid,
+                line_angle=args.line_angle, trusted_only=args.trusted_only)
+        except ComputeError as exc:
+            if "not supported" in str(exc):
+                skipped_shapes[key] = str(exc)
+            else:
+                raise
+    return ops, skipped_shapes
+
+
+def _compute(tasks, my_tasks, dumps, ops, progress):
+    """sigma and imbalance for my tasks: {task index: (sigma, imb_f_local, imb_m)}."""
+    out = {}
+    for i in my_tasks:
+        k, pid = tasks[i]
+        d = dumps[k]
+        shape = d.shape_of(pid)
+        op = ops.get(shape_key(shape))
+        if op is None:
+            progress.update()
+            continue
+        lc = d.local_frame(pid)
+        try:
+            out[i] = op.stress(lc, d.material.get("thickness", 1.0))
+        except Exception as exc:
+            raise ComputeError(f"{d.path}: particle {pid} (shape {shape.name!r}): "
+                               f"{type(exc).__name__}: {exc}") from exc
+        progress.update()
+    return out
+
+
+def _derived(sigma, theta, s, points, quantities, need_global):
+    """Everything that is stored for one particle, computed on rank 0 only."""
+    c, sn = math.cos(theta), math.sin(theta)
+    res = {"points_global": np.column_stack([s[0] + c * points[:, 0] - sn * points[:, 1],
+                                             s[1] + sn * points[:, 0] + c * points[:, 1]])}
+    sg = rotate_stress(sigma, theta) if (need_global or "sigma" in quantities
+                                         or "principal" in quantities
+                                         or "max_principal" in quantities) else None
+    if "sigma" in quantities:
+        res["sigma"] = sigma
+        res["sigma_global"] = sg
+    if "principal" in quantities or "max_principal" in quantities:
+        pr, ang = principal_stresses(sg)
+        if "principal" in quantities:
+            res["principal"] = pr
+            res["angle"] = ang
+        if "max_principal" in quantities:
+            res["max_principal"] = np.ascontiguousarray(pr[:, 0])
+    res["_sigma_global"] = sg
+    return res
+
+
+def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantities,
+                nranks, elapsed):
+    import h5py
+
+    out_dir = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp",
+                               dir=out_dir)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            A = f.attrs
+            A["format"] = "pybsem stress results"
+            A["format_version"] = HDF5_FORMAT_VERSION
+            A["pybsem_version"] = pybsem_version()
+            A["dump_format_version"] = _dump.FORMAT_VERSION
+            A["shear_modulus"] = float(args.shear_modulus)
+            A["poisson"] = float(args.poisson)
+            A["plane"] = args.plane
+            any_op = next(iter(ops.values()), None)
+            A["scheme"] = any_op.scheme if any_op is not None else (args.scheme or "default")
+            A["units"] = "SI (Pa, m)"
+            A["sign_convention"] = "tension positive"
+            A["stress_components"] = np.array(["sigma_xx", "sigma_yy", "sigma_xy"], dtype="S")
+            A["sources"] = np.array([os.path.abspath(p) for p in paths], dtype=h5py.string_dtype())
+            A["timesteps"] = np.array([d.timestep for d in dumps], dtype=np.int64)
+            A["times"] = np.array([d.time for d in dumps], dtype=np.float64)
+            A["quantities"] = ",".join(quantities)
+            A["points"] = args.points
+            A["grid"] = int(args.grid)
+            A["line_angle_deg"] = float(args.line_angle)
+            A["trusted_only"] = bool(args.trusted_only)
+            A["element_length"] = (float(args.element_length) if args.element_length
+                                   else float("nan"))
+            A["disk_elements"] = int(args.disk_elements)
+            A["n_particles"] = len(results)
+            A["mpi_ranks"] = int(nranks)
+            A["elapsed_s"] = float(elapsed)
+            A["command"] = " ".join([PROG] + sys.argv[1:])
+
+            # shapes: the fixed evaluation points, once per distinct shape
+            sg_root = f.create_group("shapes")
+            shape_paths = {}
+            used = set()
+            for key, op in ops.items():
+                name = op.shape.name
+                gname, j = name, 2
+                while gname in used:
+                    gname, j = f"{name}_{j}", j + 1
+                used.add(gname)
+                g = sg_root.create_group(gname)
+                g["vertices"] = op.shape.vertices
+                g["points"] = op.points
+                g["trusted"] = op.trusted
+                g["element_midpoints"] = np.asarray(op.solver.element_midpoints, float)
+                g["element_normals"] = np.asarray(op.solver.element_normals, float)
+                g["element_lengths"] = np.asarray(op.solver.element_lengths, float)
+                g.attrs["name"] = name
+                g.attrs["sphero_radius"] = op.shape.sphero_radius
+                g.attrs["is_disk"] = op.shape.is_disk
+                g.attrs["n_elements"] = op.n_elements
+                g.attrs["area"] = op.shape.area
+                g.attrs["bounding_radius"] = op.shape.bounding_radius
+                g.attrs["circularity"] = op.shape.circularity
+                shape_paths[key] = g.name
+
+            dg_root = f.create_group("dumps")
+            by_dump = {}
+            for i, (k, pid) in enumerate(tasks):
+                by_dump.setdefault(k, []).append((i, pid))
+            for k, d in enumerate(dumps):
+                dg = dg_root.create_group(str(k))
+                dg.attrs["path"] = os.path.abspath(paths[k])
+                dg.attrs["timestep"] = d.timestep
+                dg.attrs["time"] = d.time
+                dg.attrs["dump_format_version"] = d.version
+                for q, v in d.quasistatic.items():
+                    dg.attrs[f"quasistatic_{q}"] = v
+                for m, v in d.material.items():
+                    dg.attrs[f"material_{m}"] = v
+                dg.attrs["thickness"] = d.material.get("thickness", 1.0)
+                dg.attrs["walls"] = np.array(
+                    [f"{pt} {nm} {pos!r}" for pt, (nm, pos) in sorted(d.walls.items(),
+                                                                     reverse=True)],
+                    dtype=h5py.string_dtype())
+                pg = dg.create_group("particles")
+                done_ids, skipped_ids = [], []
+                for i, pid in by_dump.get(k, []):
+                    shape = d.shape_of(pid)
+                    key = shape_key(shape)
+                    if i not in results:
+                        skipped_ids.append(pid)
+                        continue
+                    sigma, imb_f, imb_m, derived = results[i]
+                    row = d.particle(pid)
+                    theta = row["theta"]
+                    g = pg.create_group(str(pid))
+                    sp = f[shape_paths[key]]
+                    g["points"] = sp["points"]  # hard links: same data for a shape
+                    g["trusted"] = sp["trusted"]
+                    for name in ("points_global", "sigma", "sigma_global", "principal",
+                                 "angle", "max_principal"):
+                        if name in derived:
+                            g[name] = derived[name]
+                    c, s = math.cos(theta), math.sin(theta)
+                    g.attrs["imbalance_force"] = np.array(
+                        [c * imb_f[0] - s * imb_f[1], s * imb_f[0] + c * imb_f[1]])
+                    g.attrs["imbalance_force_local"] = np.asarray(imb_f, float)
+                    g.attrs["imbalance_moment"] = float(imb_m)
+                    g.attrs["shape"] = shape.name
+                    g.attrs["shape_index"] = int(row["shape"])
+                    g.attrs["shape_group"] = shape_paths[key]
+                    g.attrs["position"] = np.array([row["x"], row["y"]])
+                    g.attrs["theta"] = theta
+                    g.attrs["ncontacts"] = int(row["ncontacts"])
+                    g.attrs["dump_force"] = np.array([row["fx"], row["fy"]])
+                    g.attrs["dump_torque"] = row["torque"]
+                    done_ids.append(pid)
+                dg["ids"] = np.array(done_ids, dtype=np.int64)
+                dg["skipped_ids"] = np.array(skipped_ids, dtype=np.int64)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _plot_paths(output, n_dumps):
+    stem = os.path.splitext(os.path.abspath(output))[0]
+    names = ("sigma_xx", "tau_xy", "sigma_yy", "max_principal")
+    out = []
+    for k in range(n_dumps):
+        pre = stem if n_dumps == 1 else f"{stem}_{k:03d}"
+        out.append({q: f"{pre}_{q}.png" for q in names})
+    return out
+
+
+def _to_global(pts, theta, s):
+    c, sn = math.cos(theta), math.sin(theta)
+    return np.column_stack([s[0] + c * pts[:, 0] - sn * pts[:, 1],
+                            s[1] + sn * pts[:, 0] + c * pts[:, 1]])
+
+
+PLOT_QUANTITIES = {"sigma_xx": r"$\sigma_{xx}$", "tau_xy": r"$\tau_{xy}$",
+                   "sigma_yy": r"$\sigma_{yy}$",
+                   "max_principal": r"maximum principal stress $\sigma_1$"}
+
+
+def _plot(args, paths, dumps, tasks, results, ops):
+    """One PNG per quantity and dump: each particle's global-frame field on its global
+    points, clipped to its trusted area, particle outlines and walls drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+    from matplotlib.tri import Triangulation
+
+    written = []
+    files = _plot_paths(args.output, len(dumps))
+    for k, d in enumerate(dumps):
+        parts = []  # (points_global, triangles, trusted mask, values dict, outline, clip)
+        for i, (kk, pid) in enumerate(tasks):
+            if kk != k or i not in results:
+                continue
+            _, _, _, der = results[i]
+            shape = d.shape_of(pid)
+            op = ops[shape_key(shape)]
+            row = d.particle(pid)
+            th, s = row["theta"], (row["x"], row["y"])
+            sg = der["_sigma_global"]
+            vals = {"sigma_xx": sg[:, 0], "tau_xy": sg[:, 2], "sigma_yy": sg[:, 1],
+                    "max_principal": principal_stresses(sg)[0][:, 0]}
+            parts.append((der["points_global"], op.triangles(), op.trusted,
+                          {q: v / 1e6 for q, v in vals.items()},
+                          _to_global(shape.outline(), th, s),
+                          _to_global(op.trusted_outline(), th, s)))
+        if not parts:
+            continue
+        allpts = np.vstack([p[4] for p in parts])
+        lo, hi = allpts.min(0), allpts.max(0)
+        span = float(max(hi - lo)) or 1.0
+        pad = 0.03 * span
+        w, h = hi[0] - lo[0] + 2 * pad, hi[1] - lo[1] + 2 * pad
+        figw = 9.0
+        figh = min(max(figw * 0.85 * h / w + 1.0, 3.0), 14.0)
+        for q, title in PLOT_QUANTITIES.items():
+            fig, ax = plt.subplots(figsize=(figw, figh))
+            ref = np.concatenate([p[3][q][p[2]] for p in parts])
+            if ref.size:
+                vmin, vmax = (float(x) for x in np.percentile(ref, [1.0, 99.0]))
+            else:
+                vmin, vmax = -1.0, 1.0
+            if not vmax > vmin:
+                vmin, vmax = vmin - max(abs(vmin), 1e-6) * 0.05, vmax + max(abs(vmax), 1e-6) * 0.05
+            mappable = None
+            for pg, tri, trusted, vals, outline, clip in parts:
+                patch = Polygon(clip, closed=True, transform=ax.transData, facecolor="none",
+                                edgecolor="none")
+                ax.add_patch(patch)
+                if tri.shape[0]:
+                    tr = Triangulation(pg[:, 0], pg[:, 1], tri)
+                    art = ax.tripcolor(tr, np.clip(vals[q], vmin, vmax), shading="gouraud",
+                                       cmap="turbo", vmin=vmin, vmax=vmax, rasterized=True)
+                    art.set_clip_path(patch)
+                else:
+                    art = ax.scatter(pg[trusted, 0], pg[trusted, 1], c=vals[q][trusted], s=10,
+                                     cmap="turbo", vmin=vmin, vmax=vmax)
+                mappable = art
+                ax.plot(outline[:, 0], outline[:, 1], color="k", lw=0.6)
+            for partner, (name, pos) in d.walls.items():
+                color = "tab:red" if name == "bar" else "0.3"
+                if name in ("xlo", "xhi"):
+                    ax.axvline(pos, color=color, lw=2.0)
+                elif name in ("ylo", "yhi", "bar"):
+                    ax.axhline(pos, color=color, lw=2.0)
+            ax.set_xlim(lo[0] - pad, hi[0] + pad)
+            ax.set_ylim(lo[1] - pad, hi[1] + pad)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.set_title(f"{title} (MPa, tension positive), step {d.timestep}, "
+                         f"{os.path.basename(paths[k])}", fontsize=10)
+            if mappable is not None:
+                fig.colorbar(mappable, ax=ax, label=f"{title} (MPa)", shrink=0.85,
+                             extend="both")
+            fig.tight_layout()
+            fn = files[k][q]
+            fig.savefig(fn, dpi=150)
+            plt.close(fig)
+            written.append(fn)
+    return written
+
+
+def _distribute(tasks, dumps, size):
+    """Task indices per rank: greedy by estimated cost (points x elements), deterministic."""
+    order = list(range(len(tasks)))
+    load = [0.0] * size
+    mine = [[] for _ in range(size)]
+    for i in order:
+        r = min(range(size), key=lambda j: (load[j], j))
+        mine[r].append(i)
+        k, pid = tasks[i]
+        load[r] += 1.0 + 0.01 * dumps[k].particles["ncontacts"][dumps[k].particle_index(pid)]
+    return mine
+
+
+def run(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    comm = mpi_world()
+    rank = comm.Get_rank() if comm is not None else 0
+    size = comm.Get_size() if comm is not None else 1
+    t0 = time.perf_counter()
+
+    status, message, code = 0, None, 0
+    try:
+        paths, dumps, tasks, quantities = _prepare(args, rank)
+        if not tasks:
+            raise UsageError("no particles to compute")
+        ops, skipped_shapes = _build_operators(args, dumps, tasks)
+        for msg in skipped_shapes.values():
+            _warn(rank, f"{msg}: its particles are skipped")
+        if not ops:
+            raise ComputeError("no particle can be computed (every shape is unsupported)")
+        mine = _distribute(tasks, dumps, size)[rank]
+        label = "stress" if size == 1 else f"stress (rank 0 of {size})"
+        prog = Progress(len(mine), label=label, enabled=(rank == 0 and not args.quiet))
+        local = _compute(tasks, mine, dumps, ops, prog)
+        prog.close()
+    except (UsageError, _dump.DumpFormatError) as exc:
+        status, message, code = 1, str(exc), 2
+    except ComputeError as exc:
+        status, message, code = 1, str(exc), 1
+    except Exception as exc:  # a bug or an unexpected library failure
+        status, message, code = 1, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", 1
+
+    # agree on failure across ranks before any collective
+    if comm is not None:
+        allst = comm.allgather((status, message, code))
+        bad = [s for s in allst if s[0]]
+        if bad:
+            status, message, code = bad[0]
+    if status:
+        if rank == 0:
+            print(f"{PROG}: error: {message}", file=sys.stderr, flush=True)
+        return code
+
+    if comm is not None:
+        gathered = comm.gather(local, root=0)
+        if rank != 0:
+            comm.Barrier()
+            ok = comm.bcast(None, root=0)
+            return 0 if ok else 1
+        local = {}
+        for part in gathered:
+            local.update(part)
+    try:
+        need_global = bool(args.plot)
+        results = {}
+        for i, (sigma, imb_f, imb_m) in local.items():
+            k, pid = tasks[i]
+            d = dumps[k]
+            op = ops[shape_key(d.shape_of(pid))]
+            row_i = d.particle_index(pid)
+            s = (float(d.particles["x"][row_i]), float(d.particles["y"][row_i]))
+            der = _derived(sigma, float(d.particles["theta"][row_i]), s, op.points,
+                           quantities, need_global)
+            results[i] = (sigma, imb_f, imb_m, der)
+        elapsed = time.perf_counter() - t0
+        _write_hdf5(args.output, args, paths, dumps, tasks, results, ops, skipped_shapes,
+                    quantities, size, elapsed)
+        pngs = _plot(args, paths, dumps, tasks, results, ops) if args.plot else []
+        npts = sorted({op.points.shape[0] for op in ops.values()})
+        _say(args, rank, f"wrote {args.output}: {len(results)} particles from {len(dumps)} "
+             f"dump(s), {', '.join(map(str, npts))} points per particle, "
+             f"{time.perf_counter() - t0:.2f} s on {size} rank(s)")
+        for fn in pngs:
+            _say(args, rank, f"wrote {fn}")
+        ok = True
+        code = 0
+    except Exception as exc:
+        print(f"{PROG}: error: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        ok = False
+        code = 1
+    if comm is not None:
+        comm.Barrier()
+        comm.bcast(ok, root=0)
+    return code
+
+
+def main(argv=None) -> int:
+    try:
+        return run(argv)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
