@@ -6,6 +6,12 @@
 #include "fix_bsem_nve2d.h"
 #include "fix_bsem_shape.h"
 #include "pair_bsem.h"
+// walls, bar, criteria, contact output
+#include "compute_bsem_contact_local.h"
+#include "fix_bsem_bar.h"
+#include "fix_bsem_quasistatic.h"
+#include "fix_bsem_wall.h"
+#include "write_contact_dump.h"
 
 #include "lammps.h"
 
@@ -21,6 +27,10 @@ std::vector<std::string> registered;
 template <class T> void *make_command(void *lmp) { return new T(static_cast<LAMMPS *>(lmp)); }
 template <class T> void *make_pair(void *lmp) { return new T(static_cast<LAMMPS *>(lmp)); }
 template <class T> void *make_fix(void *lmp, int narg, char **arg)
+{
+  return new T(static_cast<LAMMPS *>(lmp), narg, arg);
+}
+template <class T> void *make_compute(void *lmp, int narg, char **arg)
 {
   return new T(static_cast<LAMMPS *>(lmp), narg, arg);
 }
@@ -62,4 +72,15 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
       nullptr);
   add(reg, lmp, handle, "fix", "bsem/nve2d", "pybsem: 2D velocity-Verlet with local damping",
       nullptr, &make_fix<FixBsemNVE2D>);
+  // walls, bar, criteria, contact output
+  add(reg, lmp, handle, "fix", "bsem/wall", "pybsem: rigid walls", nullptr,
+      &make_fix<FixBsemWall>);
+  add(reg, lmp, handle, "fix", "bsem/bar", "pybsem: force-driven loading bar", nullptr,
+      &make_fix<FixBsemBar>);
+  add(reg, lmp, handle, "fix", "bsem/quasistatic", "pybsem: quasi-static criteria (eqs. 30-31)",
+      nullptr, &make_fix<FixBsemQuasistatic>);
+  add(reg, lmp, handle, "compute", "bsem/contact/local", "pybsem: per-contact local data",
+      nullptr, &make_compute<ComputeBsemContactLocal>);
+  add(reg, lmp, handle, "command", "write_contact_dump", "pybsem: write the contact dump",
+      &make_command<WriteContactDump>, nullptr);
 }

@@ -1,0 +1,157 @@
+#include "fix_bsem_wall.h"
+
+#include "bsem_lookup.h"
+#include "contact_history.h"
+#include "fix_bsem_shape.h"
+
+#include "atom.h"
+#include "domain.h"
+#include "error.h"
+#include "update.h"
+#include "utils.h"
+
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+/* ---------------------------------------------------------------------- */
+
+FixBsemWall::FixBsemWall(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), rec_step(-1), reduced_step(-1), fshape(nullptr), history(nullptr)
+{
+  if (narg < 5)
+    error->all(FLERR, "Illegal fix bsem/wall command: expected 'fix ID group bsem/wall "
+                      "xlo X | xhi X | ylo Y | yhi Y ...' (at least one wall)");
+  int iarg = 3;
+  while (iarg < narg) {
+    int id = 0;
+    if (strcmp(arg[iarg], "xlo") == 0) id = BSEM_XLO;
+    else if (strcmp(arg[iarg], "xhi") == 0) id = BSEM_XHI;
+    else if (strcmp(arg[iarg], "ylo") == 0) id = BSEM_YLO;
+    else if (strcmp(arg[iarg], "yhi") == 0) id = BSEM_YHI;
+    else
+      error->all(FLERR, "Illegal fix bsem/wall command: unknown keyword {} (expected xlo, xhi, "
+                        "ylo or yhi)", arg[iarg]);
+    if (iarg + 2 > narg)
+      error->all(FLERR, "Illegal fix bsem/wall command: keyword {} needs a position", arg[iarg]);
+    const double c = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    for (const auto &w : walls)
+      if (w.wall_id == id)
+        error->all(FLERR, "Illegal fix bsem/wall command: wall {} given twice", arg[iarg]);
+    walls.push_back(bsem_make_line(id, c));
+    iarg += 2;
+  }
+  // walls facing each other must leave room between them
+  double lo[2] = {-1e300, -1e300}, hi[2] = {1e300, 1e300};
+  for (const auto &w : walls) {
+    if (w.wall_id == BSEM_XLO) lo[0] = w.position;
+    if (w.wall_id == BSEM_XHI) hi[0] = w.position;
+    if (w.wall_id == BSEM_YLO) lo[1] = w.position;
+    if (w.wall_id == BSEM_YHI) hi[1] = w.position;
+  }
+  for (int k = 0; k < 2; k++)
+    if (!(lo[k] < hi[k]))
+      error->all(FLERR, "Illegal fix bsem/wall command: {}lo = {} is not below {}hi = {}",
+                 k ? "y" : "x", lo[k], k ? "y" : "x", hi[k]);
+
+  vector_flag = 1;
+  size_vector = 2 * (int) walls.size();
+  global_freq = 1;
+  extvector = 1;
+  fwall_local.assign(size_vector, 0.0);
+  fwall.assign(size_vector, 0.0);
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixBsemWall::~FixBsemWall()
+{
+  delete history;
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixBsemWall::setmask()
+{
+  return POST_FORCE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBsemWall::init()
+{
+  const std::string who = fmt::format("fix {} bsem/wall", id);
+  if (domain->dimension != 2) error->all(FLERR, "{} requires dimension 2", who);
+  if (!(atom->omega_flag && atom->torque_flag && atom->rmass_flag))
+    error->all(FLERR, "{} requires atom_style sphere (rmass, omega, torque)", who);
+  law = bsem_contact_law(lmp, who);
+  fshape = bsem_shape_fix(lmp, who);
+  delete history;
+  history = new ContactHistory(lmp, fshape);
+  bsem_walls(lmp, who);    // error if another fix defines one of these walls
+  extreme = BsemExtreme();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBsemWall::setup(int vflag)
+{
+  const std::string who = fmt::format("fix {} bsem/wall", id);
+  for (const auto &w : walls) bsem_check_line_side(lmp, groupbit, w, who);
+  post_force(vflag);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBsemWall::post_force(int /*vflag*/)
+{
+  const std::string who = "fix bsem/wall";
+  const int nlocal = atom->nlocal;
+  const int *mask = atom->mask;
+  const bool hist = law.has_history();
+  if (hist) history->refresh();
+
+  records.clear();
+  std::fill(fwall_local.begin(), fwall_local.end(), 0.0);
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const BsemShape &sh = fshape->shape(fshape->shape_of(i));
+    xy.resize(2 * sh.nvertex);
+    fshape->global_vertices(i, xy.data());
+    for (size_t k = 0; k < walls.size(); k++) {
+      const BsemLine &w = walls[k];
+      // quick reject: no point of the particle within reach of the line
+      const double dc = w.N[0] * atom->x[i][0] + w.N[1] * atom->x[i][1] - w.offset;
+      double fsum[2] = {0.0, 0.0};
+      if (dc < sh.bounding_radius || !(dc > 0.0))
+        bsem_line_contacts(lmp, law, hist ? history : nullptr, w, i, xy.data(), sh.nvertex,
+                           sh.sphero_radius, sh.is_disk(), records, fsum, extreme, who);
+      if (hist) history->end_step(i, -w.wall_id);
+      // the force on the wall is minus the force on the particle
+      fwall_local[2 * k] -= fsum[0];
+      fwall_local[2 * k + 1] -= fsum[1];
+    }
+  }
+  rec_step = update->ntimestep;
+  reduced_step = -1;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBsemWall::post_run()
+{
+  bsem_report_extreme(lmp, extreme, fmt::format("fix {} bsem/wall", id));
+  extreme = BsemExtreme();
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixBsemWall::compute_vector(int n)
+{
+  if (reduced_step != update->ntimestep || reduced_step < 0) {
+    MPI_Allreduce(fwall_local.data(), fwall.data(), size_vector, MPI_DOUBLE, MPI_SUM, world);
+    reduced_step = update->ntimestep;
+  }
+  return fwall[n];
+}

@@ -1,0 +1,58 @@
+/* fix ID group bsem/wall xlo X | xhi X | ylo Y | yhi Y ...
+
+   Rigid, fixed walls for pybsem particles (docs/contact-model.md 4,
+   docs/commands/fix_bsem_wall.md): every vertex of a polygon (a disk's centre) against
+   each line, with pair bsem's contact law and tangential history. Global vector: the force
+   of the particles on each wall (fx, fy per wall, in keyword order). */
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(bsem/wall,FixBsemWall);
+// clang-format on
+#else
+#ifndef BSEM_FIX_BSEM_WALL_H
+#define BSEM_FIX_BSEM_WALL_H
+
+#include "fix.h"
+
+#include "bsem_line_contact.h"
+#include "contact_record.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class ContactHistory;
+class FixBsemShape;
+
+class FixBsemWall : public Fix {
+ public:
+  FixBsemWall(class LAMMPS *, int, char **);
+  ~FixBsemWall() override;
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void post_force(int) override;
+  void post_run() override;
+  double compute_vector(int) override;
+
+  const std::vector<ContactRecord> &contact_records() const { return records; }
+  bigint records_step() const { return rec_step; }    // -1: no evaluation yet
+  const std::vector<BsemLine> &lines() const { return walls; }
+
+ private:
+  std::vector<BsemLine> walls;
+  std::vector<ContactRecord> records;
+  bigint rec_step;
+  std::vector<double> fwall_local, fwall;    // force on each wall (2 per wall): this rank, all
+  bigint reduced_step;                       // step at which fwall was summed (-1: not yet)
+  BsemExtreme extreme;
+  FixBsemShape *fshape;
+  ContactHistory *history;
+  ContactLaw law;
+  std::vector<double> xy;    // scratch: global core coordinates of one atom
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif
