@@ -1,0 +1,36 @@
+"""pybsem: the boundary-spheropolygon element method (BSEM).
+
+A 2D spheropolygon DEM (LAMMPS plugin, ``pybsem.dem`` reference) gives each particle's
+contact forces; a boundary element method turns them into the sub-particle stress field.
+
+The top-level names are loaded on first use, so ``import pybsem`` stays light:
+
+- :class:`Spheropolygon`, :class:`Disk` (``pybsem.geometry``): shapes and BEM boundaries;
+- :class:`StressSolver`, :func:`principal_stresses` (``pybsem.solver``).
+"""
+
+__version__ = "0.1.0"
+
+__all__ = ["Spheropolygon", "Disk", "StressSolver", "principal_stresses", "__version__"]
+
+_LAZY = {
+    "Spheropolygon": "geometry",
+    "Disk": "geometry",
+    "StressSolver": "solver",
+    "principal_stresses": "solver",
+}
+
+
+def __getattr__(name):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'pybsem' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(list(globals()) + [n for n in _LAZY if n not in globals()])
