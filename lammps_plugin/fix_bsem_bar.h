@@ -46,6 +46,8 @@ class FixBsemBar : public Fix {
   bigint records_step() const { return rec_step; }    // -1: no evaluation yet
   double position() const { return ybar; }
   double velocity() const { return vbar; }
+  double applied_force() const { return fapplied; }
+  double reaction_y() const { return reaction[1]; }    // force of the particles on the bar
 
  private:
   double ybar, vbar;         // position and velocity of the bar

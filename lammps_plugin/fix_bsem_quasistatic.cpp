@@ -1,12 +1,14 @@
 #include "fix_bsem_quasistatic.h"
 
 #include "bsem_lookup.h"
+#include "fix_bsem_bar.h"
 #include "fix_bsem_shape.h"
 #include "write_contact_dump.h"
 
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "modify.h"
 #include "update.h"
 #include "utils.h"
 
@@ -22,14 +24,14 @@ static const char *const EPS_NAMES[4] = {"force", "torque", "velocity", "omega"}
 /* ---------------------------------------------------------------------- */
 
 FixBsemQuasistatic::FixBsemQuasistatic(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), dump_written(false), last_step(-1)
+    Fix(lmp, narg, arg), with_bar(true), dump_written(false), last_step(-1)
 {
   // fix ID group bsem/quasistatic every N [force EF] [torque ET] [velocity EV] [omega EW]
   //                                       [dump FILE]
   if (narg < 5 || strcmp(arg[3], "every") != 0)
     error->all(FLERR, "Illegal fix bsem/quasistatic command: expected 'fix ID group "
                       "bsem/quasistatic every N [force EF] [torque ET] [velocity EV] "
-                      "[omega EW] [dump FILE]'");
+                      "[omega EW] [bar yes|no] [dump FILE]'");
   nevery = utils::inumeric(FLERR, arg[4], false, lmp);
   if (nevery <= 0)
     error->all(FLERR, "Illegal fix bsem/quasistatic command: every N needs N > 0, got {}",
@@ -53,6 +55,11 @@ FixBsemQuasistatic::FixBsemQuasistatic(LAMMPS *lmp, int narg, char **arg) :
         error->all(FLERR, "Illegal fix bsem/quasistatic command: {} threshold must be > 0, got {}",
                    arg[iarg], arg[iarg + 1]);
       user_eps[k] = true;
+      iarg += 2;
+    } else if (strcmp(arg[iarg], "bar") == 0) {
+      if (iarg + 2 > narg)
+        error->all(FLERR, "Illegal fix bsem/quasistatic command: keyword bar needs yes or no");
+      with_bar = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
       iarg += 2;
     } else if (strcmp(arg[iarg], "dump") == 0) {
       if (iarg + 2 > narg)
@@ -116,7 +123,7 @@ void FixBsemQuasistatic::end_of_step()
 const BsemQuasistaticState &FixBsemQuasistatic::state()
 {
   if (last_step != update->ntimestep) {
-    last = evaluate(lmp, groupbit, eps);
+    last = evaluate(lmp, groupbit, eps, with_bar);
     last_step = update->ntimestep;
   }
   return last;
@@ -146,7 +153,8 @@ double FixBsemQuasistatic::compute_vector(int n)
 
 /* ---------------------------------------------------------------------- */
 
-BsemQuasistaticState FixBsemQuasistatic::evaluate(LAMMPS *lmp, int groupbit, const double e[4])
+BsemQuasistaticState FixBsemQuasistatic::evaluate(LAMMPS *lmp, int groupbit, const double e[4],
+                                                  bool with_bar)
 {
   Atom *atom = lmp->atom;
   const int nlocal = atom->nlocal;
@@ -183,7 +191,23 @@ BsemQuasistaticState FixBsemQuasistatic::evaluate(LAMMPS *lmp, int groupbit, con
   s.max_omega = gmx[3];
   s.nfail = gcnt[0];
   s.ncount = gcnt[1];
-  s.flag = (gcnt[0] == 0.0 && gcnt[1] > 0.0) ? 1 : 0;
+  // the bar is one more body: its contact and applied force FY + R (not its damping, which
+  // vanishes with its velocity) against e_f, its velocity against e_v. So a packing the bar
+  // has not reached yet (everything at rest, R = 0) is not quasi-static.
+  if (with_bar) {
+    auto bars = lmp->modify->get_fix_by_style("^bsem/bar$");
+    if (!bars.empty()) {
+      auto *bar = dynamic_cast<FixBsemBar *>(bars.front());
+      const double fb = std::fabs(bar->applied_force() + bar->reaction_y());
+      const double vb = std::fabs(bar->velocity());
+      s.bar_ok = (fb <= e[0] && vb <= e[2]) ? 1 : 0;
+      if (fb > s.max_force || std::isnan(fb)) s.max_force = fb;
+      if (vb > s.max_velocity || std::isnan(vb)) s.max_velocity = vb;
+      if (!s.bar_ok) s.nfail += 1.0;
+      s.ncount += 1.0;
+    }
+  }
+  s.flag = (s.nfail == 0.0 && gcnt[1] > 0.0) ? 1 : 0;
   return s;
 }
 
