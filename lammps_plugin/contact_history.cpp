@@ -21,6 +21,11 @@ void ContactHistory::refresh()
   nslot = fix->history_slots();
 }
 
+double ContactHistory::dt() const
+{
+  return update->setupflag ? 0.0 : update->dt;
+}
+
 int ContactHistory::count(int i) const
 {
   const double *s = array[i];

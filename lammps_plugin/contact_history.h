@@ -21,10 +21,12 @@
    end_step() forgets that owner's slots not found in this evaluation.
 
    Setup rule (update->setupflag, the force evaluation of run/minimize setup): the
-   history is read but not changed: find_or_add() returns a scratch copy of the stored xi
-   (0 for a new contact), valid until the next call, and end_step() does nothing. So a
-   `run 0`, or the setup of a following run, does not advance xi, and a restart continues
-   exactly (the same rule as LAMMPS pair granular). */
+   history is read but neither advanced nor stored: pass hist.dt() (0 in setup, else
+   update->dt) as contact_force()'s dt, so that F_t = -kt xi_stored (capped); find_or_add()
+   returns a scratch copy of the stored xi (0 for a new contact), valid until the next
+   call, and end_step() does nothing. So the setup forces of a run equal the last forces of
+   the previous run, `run N; run M` equals `run N+M`, and a restart continues exactly (the
+   rule of LAMMPS pair granular). */
 #ifndef BSEM_CONTACT_HISTORY_H
 #define BSEM_CONTACT_HISTORY_H
 
@@ -43,6 +45,8 @@ class ContactHistory : protected Pointers {
 
   void refresh();    // fetch the (possibly reallocated) array; call before each evaluation
   int nslots() const { return nslot; }
+  // the dt to pass to contact_force(): 0 during setup (history frozen), else update->dt
+  double dt() const;
 
   // xi of atom i's contact (partner, code, dir), a zeroed new slot if absent; marks it seen.
   // error->one naming the atom and the slot count if atom i has no free slot.

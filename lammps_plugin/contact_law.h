@@ -18,8 +18,10 @@ struct ContactLaw {
 /* Force F on body 1 (the vertex owner) of one contact.
    delta > 0: overlap; N: unit normal on body 1 (pointing away from body 2's feature);
    vrel: velocity of body 1 relative to body 2 at the contact point; meff: m1 m2/(m1+m2)
-   (wall/bar: m1); dt: time step; xi: the contact's tangential displacement (updated in
-   place: xi += v_t dt, then capped), or nullptr when the law has no history.
+   (wall/bar: m1); dt: the time step of the history increment (pass ContactHistory::dt():
+   0 in the setup force evaluation, see contact_history.h); xi: the contact's tangential
+   displacement (updated in place: xi += v_t dt, then capped), or nullptr when the law has
+   no history.
    Optional outputs fn_out, ft_out: the normal and tangential components (along N, T). */
 inline void contact_force(const ContactLaw &law, double delta, const double N[2],
                           const double vrel[2], double meff, double dt, double *xi, double F[2],

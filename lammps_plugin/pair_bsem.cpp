@@ -240,9 +240,10 @@ void PairBsem::compute(int eflag, int vflag)
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
   const int *sh = fshape->shape_vector();
-  const double dt = update->dt;
   const bool hist = claw.has_history();
   if (hist) history->refresh();
+  // setup evaluations read the history without advancing it (contact_history.h)
+  const double dt = update->setupflag ? 0.0 : update->dt;
 
   // global cores of every polygon (local and ghost); disks use their centre x[i]
   int npoly = 0;
