@@ -27,7 +27,7 @@ def test_fem_coarse_mesh_against_hondros():
     f = BrazilianFEM(0.01, solver="splu")
     y = np.linspace(-0.5 * R, 0.5 * R, 11)
     pts = np.column_stack([0 * y, y])
-    s, t_load = f.run(P, pts)
+    s, _, _ = f.run(P, pts)
     ex = oracles.hondros_diameter(y, P, R, ALPHA)
     sxx0, syy0 = oracles.hondros_centre(P, ALPHA)
     assert f.ndof > 1000
@@ -50,8 +50,8 @@ def test_fem_stress_scales_out_shear_modulus():
     the discrete FEM stress depends on nu through the discretisation error only)."""
     y = np.array([0.0, 0.03])
     pts = np.column_stack([0 * y, y])
-    a, _ = BrazilianFEM(0.02, solver="splu").run(P, pts)
-    b, _ = BrazilianFEM(0.02, solver="splu", shear_modulus=5e10).run(P, pts)
-    c, _ = BrazilianFEM(0.02, solver="splu", poisson=0.35).run(P, pts)
+    a, _, _ = BrazilianFEM(0.02, solver="splu").run(P, pts)
+    b, _, _ = BrazilianFEM(0.02, solver="splu", shear_modulus=5e10).run(P, pts)
+    c, _, _ = BrazilianFEM(0.02, solver="splu", poisson=0.35).run(P, pts)
     assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * P)
     assert np.abs(a - c).max() < 2e-3 * P

@@ -18,7 +18,7 @@ Rigid modes are removed by fixing (u_x, u_y) at the centre node and u_x at the t
 for a balanced load their reactions vanish (reported as ``reaction``).
 
 Timing is split as for the BEM: ``t_mesh`` (triangle, not counted by either method),
-``t_setup`` (basis, stiffness assembly, condensation, factorisation or AMG hierarchy, once
+``t_points`` (locating the evaluation points, once per point set), ``t_setup`` (basis, stiffness assembly, condensation, factorisation or AMG hierarchy, once
 per shape) and ``t_load`` (load vector, solve, stress at the requested points, per load case).
 """
 
@@ -196,31 +196,32 @@ class BrazilianFEM:
         self.reaction = float(np.abs(self.K[self.fixed] @ u - f[self.fixed]).max())
         return u
 
-    def stress(self, u: np.ndarray, points) -> np.ndarray:
-        """Stress (m, 3) at ``points``: the average over all elements containing the point.
+    def locate(self, points):
+        """Element(s) containing each point and the local coordinates there.
 
-        A point at a mesh node (the centre) gets the average of the P2 stresses of the
-        elements meeting there (as in peers.md); a point inside an element its value.
+        Returns ``(point_index, cell, X)`` over all (point, containing element) pairs: a
+        point at a mesh node or on an edge belongs to every element meeting there.
         """
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         m1, M = self.mesh1, self.mesh
         mapping = self.basis.mapping
-        # candidate elements from the straight-sided twin (loose barycentric test)
-        V = m1.p[:, m1.t]  # (2, 3, nt)
+        V = m1.p[:, m1.t]  # (2, 3, nt) straight-sided twin
         a, b, c = V[:, 0], V[:, 1], V[:, 2]
         det = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])
         curved = np.zeros(m1.t.shape[1], dtype=bool)
         curved[M.f2t[0, M.boundary_facets()]] = True
-        out = np.zeros((pts.shape[0], 3))
-        G, lam = self.mu, self.lam
         tol = 1e-9
+        idx, cells, locs = [], [], []
         for i, (x, y) in enumerate(pts):
             l1 = ((x - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (y - a[1])) / det
             l2 = ((b[0] - a[0]) * (y - a[1]) - (x - a[0]) * (b[1] - a[1])) / det
             # straight elements: the P2 map is affine, barycentrics are exact
-            straight = np.nonzero(~curved & (l1 >= -tol) & (l2 >= -tol) & (1 - l1 - l2 >= -tol))[0]
-            cells = list(straight)
-            locs = [np.array([l1[j], l2[j]]) for j in straight]
+            found = 0
+            for j in np.nonzero(~curved & (l1 >= -tol) & (l2 >= -tol) & (1 - l1 - l2 >= -tol))[0]:
+                idx.append(i)
+                cells.append(j)
+                locs.append((l1[j], l2[j]))
+                found += 1
             # curved elements near the point: invert the isoparametric map (Newton)
             for j in np.nonzero(curved & (l1 > -0.1) & (l2 > -0.1) & (1 - l1 - l2 > -0.1))[0]:
                 try:
@@ -228,29 +229,49 @@ class BrazilianFEM:
                 except Exception:  # Newton failed: the point is far from this element
                     continue
                 if Xj[0] >= -tol and Xj[1] >= -tol and 1 - Xj[0] - Xj[1] >= -tol:
+                    idx.append(i)
                     cells.append(j)
-                    locs.append(Xj)
-            if not cells:
+                    locs.append(tuple(Xj))
+                    found += 1
+            if not found:
                 raise ValueError(f"point {(x, y)} is outside the mesh")
-            cells = np.asarray(cells)
-            Xc = np.array(locs).T[:, :, None]
-            grad = np.zeros((2, 2, cells.size))
-            for k in range(self.basis.Nbfun):
-                phi = self.basis.elem.gbasis(mapping, Xc, k, tind=cells)[0]
-                coef = u[self.basis.element_dofs[k, cells]]
-                grad += phi.grad[:, :, :, 0] * coef
-            exx, eyy = grad[0, 0], grad[1, 1]
-            exy = 0.5 * (grad[0, 1] + grad[1, 0])
-            tr = exx + eyy
-            out[i, 0] = np.mean(2 * G * exx + lam * tr)
-            out[i, 1] = np.mean(2 * G * eyy + lam * tr)
-            out[i, 2] = np.mean(2 * G * exy)
+        return np.asarray(idx), np.asarray(cells), np.asarray(locs).T[:, :, None]
+
+    def stress(self, u: np.ndarray, points=None, located=None) -> np.ndarray:
+        """Stress (m, 3) at ``points``: the average over all elements containing the point.
+
+        A point at a mesh node (the centre) gets the average of the P2 stresses of the
+        elements meeting there (as in peers.md); a point inside an element its value.
+        ``located`` (from :meth:`locate`) skips the point location.
+        """
+        idx, cells, X = self.locate(points) if located is None else located
+        mapping = self.basis.mapping
+        grad = np.zeros((2, 2, cells.size))
+        for k in range(self.basis.Nbfun):
+            phi = self.basis.elem.gbasis(mapping, X, k, tind=cells)[0]
+            grad += phi.grad[:, :, :, 0] * u[self.basis.element_dofs[k, cells]]
+        exx, eyy = grad[0, 0], grad[1, 1]
+        exy = 0.5 * (grad[0, 1] + grad[1, 0])
+        tr = exx + eyy
+        G, lam = self.mu, self.lam
+        per = np.column_stack([2 * G * exx + lam * tr, 2 * G * eyy + lam * tr, 2 * G * exy])
+        m = int(idx.max()) + 1
+        cnt = np.bincount(idx, minlength=m).astype(float)
+        out = np.zeros((m, 3))
+        for c in range(3):
+            out[:, c] = np.bincount(idx, weights=per[:, c], minlength=m) / cnt
         return out
 
-    def run(self, p: float, points) -> tuple[np.ndarray, float]:
-        """One load case: (stress at points, wall time of load vector + solve + stress)."""
+    def run(self, p: float, points) -> tuple[np.ndarray, float, float]:
+        """One load case: (stress at points, point-location time, per-load time).
+
+        Point location is per point set (cacheable, like the BEM's stress operator); the
+        per-load time is load vector + solve + stress at the located points.
+        """
         t0 = time.perf_counter()
+        located = self.locate(points)
+        t1 = time.perf_counter()
         f = self.load_vector(p)
         u = self.solve(f)
-        s = self.stress(u, points)
-        return s, time.perf_counter() - t0
+        s = self.stress(u, located=located)
+        return s, t1 - t0, time.perf_counter() - t1

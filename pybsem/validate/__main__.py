@@ -1,0 +1,188 @@
+"""``python -m pybsem.validate``: the validation report's measurements.
+
+Sub-commands::
+
+    brazilian [--case brazilian|flamant|patch] [--elements 16,32,...] [--fem-sizes 0.04,...]
+              [--schemes constant,default] [--out docs] [--quick]
+    stability [--part bem] [--out docs] [--quick]
+    all [--out docs] [--quick]          # every case above, then docs/validation.md tables
+
+Outputs go to ``OUT/figures/validation_*.csv`` and ``validation_*.png``; ``all`` also
+rewrites the measured-tables block of ``OUT/validation.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _ints(s):
+    return [int(x) for x in s.split(",") if x.strip()]
+
+
+def _floats(s):
+    return [float(x) for x in s.split(",") if x.strip()]
+
+
+def _strs(s):
+    return [x.strip() for x in s.split(",") if x.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m pybsem.validate",
+        description="BSEM validation: BEM against closed forms and a P2 FEM reference "
+                    "(error against run time, paper section 3.2), and the BEM stability "
+                    "matrix.")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    b = sub.add_parser("brazilian", help="error against time and DOF (paper figure 9), "
+                       "and the other oracles (--case)")
+    b.add_argument("--case", choices=["brazilian", "flamant", "patch"], default="brazilian",
+                   help="brazilian: Hondros arcs, BEM vs FEM (default); flamant: diametral "
+                        "point loads through the contact-force path, full field; patch: "
+                        "random convex spheropolygon under a constant stress")
+    b.add_argument("--elements", type=_ints, default=None,
+                   help="BEM element counts, comma separated (default 16,32,64,112,224,448,"
+                        "900,1800; --quick: 16,32,64,112)")
+    b.add_argument("--fem-sizes", type=_floats, default=None,
+                   help="FEM target edge lengths in m, comma separated (default 0.04 ... "
+                        "0.00175); empty string: no FEM")
+    b.add_argument("--fem-solver", choices=["auto", "splu", "amg"], default="auto",
+                   help="FEM linear solver: SuperLU, pyamg-preconditioned CG, or auto "
+                        "(AMG beyond 50k DOF)")
+    b.add_argument("--schemes", type=_strs, default=None,
+                   help="BEM schemes (StressSolver scheme=: constant = the paper's, linear, "
+                        "default = the solver's default), comma separated (default "
+                        "constant,linear,default for --case brazilian, constant,default "
+                        "otherwise)")
+    b.add_argument("--no-uniform", action="store_true",
+                   help="skip the paper's uniform-node disk (loaded arc chosen by midpoints)")
+    b.add_argument("--out", default="docs", help="output folder (CSV/PNG in OUT/figures)")
+    b.add_argument("--quick", action="store_true", help="small sweep, CSV only (for tests)")
+
+    s = sub.add_parser("stability", help="the stability matrix (BEM half)")
+    s.add_argument("--part", choices=["bem"], default="bem")
+    s.add_argument("--out", default="docs")
+    s.add_argument("--quick", action="store_true")
+
+    a = sub.add_parser("all", help="every measurement, then the tables of OUT/validation.md")
+    a.add_argument("--out", default="docs")
+    a.add_argument("--quick", action="store_true")
+    a.add_argument("--skip-stability", action="store_true")
+    return ap
+
+
+BEGIN = "<!-- BEGIN MEASURED (python -m pybsem.validate all) -->"
+END = "<!-- END MEASURED -->"
+
+
+def _md_table(rows, cols, fmt=None):
+    fmt = fmt or {}
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        cells = []
+        for c in cols:
+            v = r.get(c, "")
+            if isinstance(v, float):
+                v = fmt.get(c, "{:.3g}").format(v)
+            cells.append(str(v))
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def measured_block(out="docs") -> str:
+    """Markdown tables from the CSVs under OUT/figures (what ``all`` puts in validation.md)."""
+    import csv
+    import os
+
+    from . import brazilian as bz
+
+    fig = os.path.join(out, "figures")
+    parts = [BEGIN, ""]
+    info = bz.machine_info()
+    parts.append("Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ".")
+    p = os.path.join(fig, "validation_brazilian.csv")
+    if os.path.exists(p):
+        rows = bz.read_csv(p)
+        parts += ["", "### Brazilian disk: BEM and FEM (times in s, errors relative)", "",
+                  _md_table(rows, ["method", "scheme", "load", "n_elements", "dof", "t_setup",
+                                   "t_points", "t_load", "t_total", "err_centre",
+                                   "err_diameter"],
+                            {"t_load": "{:.2e}", "err_centre": "{:.2e}",
+                             "err_diameter": "{:.2e}"}),
+                  "", "Speed ratio at equal error (FEM time / BEM time, t_total, "
+                  "interpolated on the log-log curves):", ""]
+        parts += [f"- {line}" for line in bz.summary_lines(rows)]
+    for name, title in (("flamant", "Diametral point loads (Flamant), full field"),
+                        ("patch", "Patch test (random convex heptagon, a = 1 mm)"),
+                        ("stability_bem", "Stability matrix, BEM half")):
+        p = os.path.join(fig, f"validation_{name}.csv")
+        if os.path.exists(p):
+            with open(p) as fh:
+                rows = list(csv.DictReader(fh))
+            if rows:
+                parts += ["", f"### {title}", "", _md_table(rows, list(rows[0].keys()))]
+    parts += ["", END]
+    return "\n".join(parts)
+
+
+def run_all(out="docs", quick=False, stability=True, log=print):
+    import os
+
+    from . import brazilian as bz
+
+    bz.run(out=out, quick=quick, log=log)
+    bz.run_flamant(out=out, quick=quick, log=log)
+    bz.run_patch(out=out, quick=quick, log=log)
+    if stability:
+        from . import stability_bem
+
+        stability_bem.run(out=out, quick=quick, log=log)
+    path = os.path.join(out, "validation.md")
+    block = measured_block(out)
+    if os.path.exists(path):
+        text = open(path).read()
+        if BEGIN in text and END in text:
+            text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+        else:
+            text = text.rstrip() + "\n\n## Measured tables\n\n" + block + "\n"
+    else:
+        text = "# Validation\n\n## Measured tables\n\n" + block + "\n"
+    with open(path, "w") as fh:
+        fh.write(text)
+    log(f"wrote {path}")
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from . import brazilian as bz
+
+    if args.cmd == "brazilian":
+        if args.case == "brazilian":
+            bz.run(elements=args.elements, fem_sizes=args.fem_sizes,
+                   schemes=args.schemes or ("constant", "linear", "default"),
+                   out=args.out, quick=args.quick, uniform=not args.no_uniform,
+                   fem_solver=args.fem_solver)
+        elif args.case == "flamant":
+            bz.run_flamant(elements=args.elements, schemes=args.schemes or ("constant", "default"),
+                           out=args.out,
+                           quick=args.quick)
+        else:
+            bz.run_patch(schemes=args.schemes or ("constant", "default"), out=args.out,
+                         quick=args.quick)
+        return 0
+    if args.cmd == "stability":
+        from . import stability_bem
+
+        stability_bem.run(out=args.out, quick=args.quick)
+        return 0
+    if args.cmd == "all":
+        run_all(out=args.out, quick=args.quick, stability=not args.skip_stability)
+        return 0
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

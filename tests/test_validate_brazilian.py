@@ -1,0 +1,65 @@
+"""A quick run of ``python -m pybsem.validate brazilian`` and the BEM against the oracles."""
+
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pybsem = pytest.importorskip("pybsem")
+if not hasattr(pybsem, "StressSolver"):  # pragma: no cover - while the BEM is being written
+    pytest.skip("pybsem.StressSolver not available", allow_module_level=True)
+
+from pybsem.validate import brazilian as bz  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_brazilian_quick_command_writes_csv(tmp_path):
+    cp = subprocess.run(
+        [sys.executable, "-m", "pybsem.validate", "brazilian", "--quick", "--elements", "32,64",
+         "--fem-sizes", "0.04", "--fem-solver", "splu", "--out", str(tmp_path)],
+        capture_output=True, text=True, cwd=ROOT, timeout=120,
+        env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    assert cp.returncode == 0, cp.stderr
+    path = tmp_path / "figures" / "validation_brazilian.csv"
+    rows = list(csv.DictReader(path.open()))
+    methods = {(r["method"], r["scheme"]) for r in rows}
+    assert ("BEM", "constant") in methods and ("BEM", "default") in methods
+    assert any(m == "FEM" for m, _ in methods)
+    for r in rows:
+        for k in ("t_setup", "t_load", "err_centre", "err_diameter"):
+            assert math.isfinite(float(r[k])) and float(r[k]) >= 0
+        assert int(r["dof"]) > 0
+
+
+def test_help():
+    cp = subprocess.run([sys.executable, "-m", "pybsem.validate", "brazilian", "--help"],
+                        capture_output=True, text=True, cwd=ROOT,
+                        env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    assert cp.returncode == 0 and "--fem-sizes" in cp.stdout
+
+
+@pytest.mark.parametrize("scheme", ["constant", "default"])
+def test_bem_brazilian_converges_towards_hondros(scheme):
+    e = [bz.bem_case(n, scheme)["err_centre"] for n in (56, 224)]
+    assert e[1] < e[0]
+    assert e[1] < (1e-2 if scheme == "constant" else 2e-3)
+
+
+def test_bem_flamant_centre():
+    r = bz.flamant_case(224, None, on_node=True)
+    assert r["err_centre"] < 1e-2
+
+
+def test_speed_ratio_interpolation():
+    rows = [{"method": "FEM", "scheme": "P2", "load": "x", "t_total": t, "err_centre": e}
+            for t, e in ((0.1, 1e-1), (1.0, 1e-2), (10.0, 1e-3))]
+    rows += [{"method": "BEM", "scheme": "c", "load": "x", "t_total": t, "err_centre": e}
+             for t, e in ((0.01, 1e-1), (0.1, 1e-2), (1.0, 1e-3))]
+    r = bz.speed_ratios(rows, levels=[3e-2, 1e-2, 3e-3])
+    assert list(r) == ["c (x)"]
+    assert np.allclose([x[1] for x in r["c (x)"]], 10.0)
