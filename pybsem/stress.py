@@ -35,6 +35,9 @@ PROG = "python -m pybsem.stress"
 QUANTITIES = ("sigma", "principal", "max_principal")
 POINT_MODES = ("grid", "line", "centre")
 HDF5_FORMAT_VERSION = 1
+#: warn when a particle's relative load imbalance exceeds this (net force over the sum of
+#: the element force magnitudes, or net moment over that sum times the radius)
+IMBALANCE_WARN = 0.1
 
 
 class UsageError(Exception):
@@ -111,6 +114,7 @@ def principal_stresses(sigma: np.ndarray):
     r = np.hypot(0.5 * (sxx - syy), sxy)
     pr = np.column_stack([c + r, c - r])
     ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    ang = np.where(ang <= -0.5 * np.pi, ang + np.pi, ang)
     return pr, ang
 
 
@@ -163,10 +167,6 @@ class ShapeOperator:
         geometry, solver_mod = _import_bem()
         self.shape = shape
         self.plane = plane
-        nu = float(poisson)
-        if plane == "stress":
-            nu = nu / (1.0 + nu)  # plane stress = plane strain with nu / (1 + nu)
-        self.nu_effective = nu
         if shape.is_disk:
             geom = geometry.Disk(shape.sphero_radius, n_elements=int(disk_elements))
         elif shape.n_vertices == 2:
@@ -175,19 +175,26 @@ class ShapeOperator:
         else:
             geom = geometry.Spheropolygon(shape.vertices, shape.sphero_radius)
         self.geometry = geom
-        kwargs = dict(shear_modulus=float(shear_modulus), poisson=nu,
+        kwargs = dict(shear_modulus=float(shear_modulus), poisson=float(poisson),
                       element_length=element_length)
         params = inspect.signature(solver_mod.StressSolver).parameters
-        self.scheme = scheme
+        if "plane" in params:
+            kwargs["plane"] = plane
+        elif plane == "stress":  # plane stress = plane strain with nu / (1 + nu)
+            kwargs["poisson"] = float(poisson) / (1.0 + float(poisson))
+        if "warn_imbalance" in params:
+            kwargs["warn_imbalance"] = None  # reported once per run by the command
         if scheme is not None:
             if "scheme" not in params:
-                raise UsageError("--scheme: this BEM library has no coupling schemes")
+                raise UsageError("--scheme: this BEM library has no schemes")
             kwargs["scheme"] = scheme
-        if shape.is_disk and element_length is not None:
-            kwargs["element_length"] = element_length
-        self.solver = solver_mod.StressSolver(geom, **kwargs)
-        if self.scheme is None:
-            self.scheme = str(getattr(self.solver, "scheme", "default"))
+        try:
+            self.solver = solver_mod.StressSolver(geom, **kwargs)
+        except ValueError as exc:
+            if scheme is not None and "scheme" in str(exc):
+                raise UsageError(f"--scheme: {exc}") from None
+            raise ComputeError(f"shape {shape.name!r}: {exc}") from exc
+        self.scheme = str(getattr(self.solver, "scheme", scheme or "default"))
         self.boundary = getattr(self.solver, "boundary", None)
         if self.boundary is None:
             self.boundary = geom.boundary(element_length)
@@ -245,35 +252,28 @@ class ShapeOperator:
         return c + inset * (ring - c)
 
     def stress(self, lc, thickness: float = 1.0):
-        """sigma (m, 3) local frame, and the load imbalance (force (2,) local frame,
-        moment about the centroid) of the contact forces per unit thickness."""
+        """sigma (m, 3) local frame, Pa, and the load imbalance of what the BEM was given
+        (per unit thickness): a dict with force (2,) local frame, moment (about the
+        centroid), relative, contact_force (2,), contact_moment."""
         f = np.asarray(lc.forces, dtype=float) / float(thickness)
         p = np.asarray(lc.points, dtype=float)
+        m = self.points.shape[0]
         if len(lc) == 0:
-            sigma = np.zeros((self.points.shape[0], 3))
-        else:
-            sigma = self.solver.stress(self.points, forces=f, at=p, roles=list(lc.role),
-                                       vertices=np.asarray(lc.vertex),
-                                       edges=np.asarray(lc.edge))
-        sigma = np.asarray(sigma, dtype=float).reshape(self.points.shape[0], 3)
-        imb_f, imb_m = self.imbalance(f, p, lc)
-        return sigma, imb_f, imb_m
-
-    def imbalance(self, f, p, lc):
-        fn = getattr(self.solver, "imbalance", None)
-        if callable(fn) and len(lc):
-            try:
-                res = fn(forces=f, at=p, roles=list(lc.role), vertices=np.asarray(lc.vertex),
-                         edges=np.asarray(lc.edge))
-                force, moment = _unpack_imbalance(res)
-                return np.asarray(force, float).reshape(2), float(moment)
-            except TypeError:
-                pass
-        if len(lc) == 0:
-            return np.zeros(2), 0.0
-        force = f.sum(axis=0)
-        moment = float(np.sum(p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]))
-        return force, moment
+            z = np.zeros(2)
+            return np.zeros((m, 3)), dict(force=z, moment=0.0, relative=0.0,
+                                          contact_force=z, contact_moment=0.0)
+        sigma, info = self.solver.stress(self.points, forces=f, at=p, roles=list(lc.role),
+                                         vertices=np.asarray(lc.vertex),
+                                         edges=np.asarray(lc.edge), return_info=True)
+        sigma = np.asarray(sigma, dtype=float).reshape(m, 3)
+        cf = getattr(info, "contact_force", None)
+        cm = getattr(info, "contact_moment", None)
+        imb = dict(force=np.asarray(info.force, float).reshape(2), moment=float(info.moment),
+                   relative=float(getattr(info, "relative", float("nan"))),
+                   contact_force=(f.sum(axis=0) if cf is None else np.asarray(cf, float)),
+                   contact_moment=(float(np.sum(p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]))
+                                   if cm is None else float(cm)))
+        return sigma, imb
 
     def triangles(self):
         """Triangles (t, 3) of the grid points with at least one trusted corner (for plots,
@@ -297,17 +297,6 @@ class ShapeOperator:
             return r * np.column_stack([np.cos(t), np.sin(t)])
         v = self.shape.vertices
         return np.vstack([v, v[:1]])
-
-
-def _unpack_imbalance(res):
-    if isinstance(res, dict):
-        force = res.get("force", res.get("net_force"))
-        moment = res.get("moment", res.get("net_moment"))
-        return force, moment
-    if hasattr(res, "force") and hasattr(res, "moment"):
-        return res.force, res.moment
-    force, moment = res
-    return force, moment
 
 
 def shape_key(shape: Shape):
@@ -373,9 +362,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("-q", "--quiet", action="store_true",
                    help="no progress and no summary on stderr (warnings and errors remain)")
     g = p.add_argument_group("BEM")
-    g.add_argument("--scheme", default=None,
-                   help="contact-force to traction coupling scheme of the BEM library "
-                        "(default: the library's default, the paper's)")
+    g.add_argument("--scheme", default=None, metavar="NAME",
+                   help="boundary displacement representation of the BEM: quadratic, linear "
+                        "or constant (the paper's constant elements); default: the "
+                        "library's default (quadratic)")
     g.add_argument("--shear-modulus", type=float, default=2e9, metavar="G",
                    help="shear modulus, Pa (default 2e9, the paper's)")
     g.add_argument("--poisson", type=float, default=0.2, metavar="NU",
@@ -475,7 +465,7 @@ def _build_operators(args, dumps, tasks):
 
 
 def _compute(tasks, my_tasks, dumps, ops, progress):
-    """sigma and imbalance for my tasks: {task index: (sigma, imb_f_local, imb_m)}."""
+    """sigma and imbalance for my tasks: {task index: (sigma, imbalance dict)}."""
     out = {}
     for i in my_tasks:
         k, pid = tasks[i]
@@ -495,14 +485,10 @@ def _compute(tasks, my_tasks, dumps, ops, progress):
     return out
 
 
-def _derived(sigma, theta, s, points, quantities, need_global):
-    """Everything that is stored for one particle, computed on rank 0 only."""
-    c, sn = math.cos(theta), math.sin(theta)
-    res = {"points_global": np.column_stack([s[0] + c * points[:, 0] - sn * points[:, 1],
-                                             s[1] + sn * points[:, 0] + c * points[:, 1]])}
-    sg = rotate_stress(sigma, theta) if (need_global or "sigma" in quantities
-                                         or "principal" in quantities
-                                         or "max_principal" in quantities) else None
+def _derived(sigma, theta, s, points, quantities):
+    """Everything that is stored for one particle (computed on rank 0 only)."""
+    sg = rotate_stress(sigma, theta)
+    res = {"points_global": _to_global(points, theta, s), "_sigma_global": sg}
     if "sigma" in quantities:
         res["sigma"] = sigma
         res["sigma_global"] = sg
@@ -513,7 +499,6 @@ def _derived(sigma, theta, s, points, quantities, need_global):
             res["angle"] = ang
         if "max_principal" in quantities:
             res["max_principal"] = np.ascontiguousarray(pr[:, 0])
-    res["_sigma_global"] = sg
     return res
 
 
@@ -548,8 +533,10 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
             A["grid"] = int(args.grid)
             A["line_angle_deg"] = float(args.line_angle)
             A["trusted_only"] = bool(args.trusted_only)
-            A["element_length"] = (float(args.element_length) if args.element_length
-                                   else float("nan"))
+            if args.element_length:
+                A["element_length"] = float(args.element_length)
+            A["element_length_rule"] = ("sphero_radius" if args.element_length is None
+                                        else "fixed")
             A["disk_elements"] = int(args.disk_elements)
             A["n_particles"] = len(results)
             A["mpi_ranks"] = int(nranks)
@@ -609,7 +596,7 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                     if i not in results:
                         skipped_ids.append(pid)
                         continue
-                    sigma, imb_f, imb_m, derived = results[i]
+                    sigma, imb, derived = results[i]
                     row = d.particle(pid)
                     theta = row["theta"]
                     g = pg.create_group(str(pid))
@@ -621,10 +608,16 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                         if name in derived:
                             g[name] = derived[name]
                     c, s = math.cos(theta), math.sin(theta)
-                    g.attrs["imbalance_force"] = np.array(
-                        [c * imb_f[0] - s * imb_f[1], s * imb_f[0] + c * imb_f[1]])
-                    g.attrs["imbalance_force_local"] = np.asarray(imb_f, float)
-                    g.attrs["imbalance_moment"] = float(imb_m)
+
+                    def glob(v):
+                        return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+                    g.attrs["imbalance_force"] = glob(imb["force"])
+                    g.attrs["imbalance_force_local"] = np.asarray(imb["force"], float)
+                    g.attrs["imbalance_moment"] = float(imb["moment"])
+                    g.attrs["imbalance_relative"] = float(imb["relative"])
+                    g.attrs["contact_force_sum"] = glob(imb["contact_force"])
+                    g.attrs["contact_moment_sum"] = float(imb["contact_moment"])
                     g.attrs["shape"] = shape.name
                     g.attrs["shape_index"] = int(row["shape"])
                     g.attrs["shape_group"] = shape_paths[key]
@@ -683,7 +676,7 @@ def _plot(args, paths, dumps, tasks, results, ops):
         for i, (kk, pid) in enumerate(tasks):
             if kk != k or i not in results:
                 continue
-            _, _, _, der = results[i]
+            _, _, der = results[i]
             shape = d.shape_of(pid)
             op = ops[shape_key(shape)]
             row = d.particle(pid)
@@ -746,7 +739,7 @@ def _plot(args, paths, dumps, tasks, results, ops):
                              extend="both")
             fig.tight_layout()
             fn = files[k][q]
-            fig.savefig(fn, dpi=150)
+            fig.savefig(fn, dpi=150, bbox_inches="tight")
             plt.close(fig)
             written.append(fn)
     return written
@@ -816,17 +809,28 @@ def run(argv=None) -> int:
         for part in gathered:
             local.update(part)
     try:
-        need_global = bool(args.plot)
         results = {}
-        for i, (sigma, imb_f, imb_m) in local.items():
+        worst = None
+        n_unbalanced = 0
+        for i, (sigma, imb) in sorted(local.items()):
             k, pid = tasks[i]
             d = dumps[k]
             op = ops[shape_key(d.shape_of(pid))]
             row_i = d.particle_index(pid)
             s = (float(d.particles["x"][row_i]), float(d.particles["y"][row_i]))
             der = _derived(sigma, float(d.particles["theta"][row_i]), s, op.points,
-                           quantities, need_global)
-            results[i] = (sigma, imb_f, imb_m, der)
+                           quantities)
+            results[i] = (sigma, imb, der)
+            rel = imb["relative"]
+            if rel > IMBALANCE_WARN:
+                n_unbalanced += 1
+                if worst is None or rel > worst[0]:
+                    worst = (rel, pid, paths[k])
+        if n_unbalanced:
+            _warn(rank, f"{n_unbalanced} particle(s) with a load imbalance above "
+                  f"{IMBALANCE_WARN:.0%} of their load (worst: particle {worst[1]} of "
+                  f"{worst[2]}, {worst[0]:.1%}); their stress is that of the balanced part "
+                  "(attribute imbalance_relative)")
         elapsed = time.perf_counter() - t0
         _write_hdf5(args.output, args, paths, dumps, tasks, results, ops, skipped_shapes,
                     quantities, size, elapsed)

@@ -1,0 +1,404 @@
+"""End-to-end tests of ``python -m pybsem.stress``: dumps written with pybsem.dump, the CLI
+run as a subprocess, its HDF5 numbers checked against closed forms (Flamant diametral
+loads on a disk, a constant-stress patch on an octagon), MPI against 1 rank, and errors."""
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+h5py = pytest.importorskip("h5py")
+
+from pybsem import dump as D  # noqa: E402
+from pybsem.shapes import disk, paper_shapes  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from test_dump import CASES, mutate  # noqa: E402
+
+MATERIAL = dict(kn=6e8, kt=1.2e7, mu=0.5, damp_normal=0.2, density=2500.0, thickness=0.5)
+R = 0.02
+
+
+def need_solver():
+    try:
+        import pybsem.solver  # noqa: F401
+        import pybsem.geometry  # noqa: F401
+    except ImportError as exc:
+        pytest.skip(f"the BEM library (pybsem.solver) is not importable yet: {exc}")
+
+
+def run_cli(*args, cwd=None, mpi=None, timeout=900):
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.setdefault("OMP_NUM_THREADS", "1")
+    cmd = [sys.executable, "-m", "pybsem.stress", *map(str, args)]
+    if mpi:
+        cmd = [shutil.which("mpiexec"), "-n", str(mpi)] + cmd
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout)
+
+
+# ------------------------------------------------------------------------- closed forms
+
+
+def flamant(x, y, P, R):
+    """Diametral point loads P (per unit thickness) at (0, +-R) on a disk of radius R
+    (method.md section 6), tension positive: (sxx, syy, sxy)."""
+    r1 = x * x + (R - y) ** 2
+    r2 = x * x + (R + y) ** 2
+    k = 2 * P / math.pi
+    sxx = -k * (x * x * (R - y) / r1**2 + x * x * (R + y) / r2**2 - 1 / (2 * R))
+    syy = -k * ((R - y) ** 3 / r1**2 + (R + y) ** 3 / r2**2 - 1 / (2 * R))
+    sxy = k * (x * (R - y) ** 2 / r1**2 - x * (R + y) ** 2 / r2**2)
+    return np.stack([sxx, syy, sxy], axis=-1)
+
+
+def rot_tensor(s, th):
+    """R s R^T for (..., 3) [sxx, syy, sxy]."""
+    c, n = math.cos(th), math.sin(th)
+    sxx, syy, sxy = s[..., 0], s[..., 1], s[..., 2]
+    return np.stack([c * c * sxx + n * n * syy - 2 * c * n * sxy,
+                     n * n * sxx + c * c * syy + 2 * c * n * sxy,
+                     c * n * (sxx - syy) + (c * c - n * n) * sxy], axis=-1)
+
+
+# ------------------------------------------------------------------------- test dumps
+
+P_LINE = 1.0e4  # N per m of thickness
+
+
+def disk_dump(thetas=(0.7, -2.1), flag=1):
+    """Disks of radius R squeezed between the floor and the bar by diametral forces: each
+    at its own orientation; forces = P_LINE * thickness, contact points at the overlap
+    middle (R - delta/2 from the centre)."""
+    th = MATERIAL["thickness"]
+    F = P_LINE * th
+    delta = 2e-9
+    ids, xs, ys, rows = [], [], [], []
+    for j, theta in enumerate(thetas):
+        pid = 2 * j + 1
+        x0, y0 = 0.05 + 0.05 * j, R - delta / 2 + 1e-12
+        ids.append(pid)
+        xs.append(x0)
+        ys.append(y0)
+        rows.append((pid, -5, x0, y0 + R - delta / 2, 0.0, -F, "disk", 0, -1, delta))
+        rows.append((pid, -3, x0, y0 - R + delta / 2, 0.0, F, "disk", 0, -1, delta))
+    c = {k: [r[i] for r in rows] for i, k in enumerate(D.CONTACT_COLUMNS)}
+    return D.ContactDump(
+        timestep=5000, time=0.05, material=MATERIAL,
+        quasistatic=dict(flag=flag, max_force=0.0, max_torque=0.0, max_velocity=0.0,
+                         max_omega=0.0),
+        shapes=[disk(R)], walls={-3: ("ylo", 0.0), -5: ("bar", 2 * R)},
+        particles=dict(id=ids, shape=[1] * len(ids), x=xs, y=ys, theta=list(thetas)),
+        contacts=c)
+
+
+SIGMA0 = np.array([-2.0e6, -5.0e5, 3.0e5])  # global frame, Pa
+
+
+def patch_dump(theta=0.4):
+    """An octagon (id 1) loaded by one passive contact per boundary element, at the element
+    midpoint, with the force of the constant global stress SIGMA0: f = SIGMA0 . n l t.
+    The partner is a far-away disk (id 2) without contacts of its own."""
+    from pybsem.geometry import Spheropolygon
+
+    octa = paper_shapes()[3]
+    b = Spheropolygon(octa.vertices, octa.sphero_radius).boundary()
+    th = MATERIAL["thickness"]
+    c, s = math.cos(theta), math.sin(theta)
+    Rm = np.array([[c, -s], [s, c]])
+    x0 = np.array([0.3, 0.2])
+    mid_g = b.midpoints @ Rm.T + x0
+    n_g = b.normals @ Rm.T
+    S = np.array([[SIGMA0[0], SIGMA0[2]], [SIGMA0[2], SIGMA0[1]]])
+    f_g = (n_g @ S.T) * (b.lengths * th)[:, None]
+    k = len(b.lengths)
+    contacts = dict(id=[1] * k, partner=[2] * k, px=mid_g[:, 0], py=mid_g[:, 1],
+                    fx=f_g[:, 0], fy=f_g[:, 1], role=["passive"] * k, vertex=[-1] * k,
+                    edge=b.element_edge, delta=[1e-6] * k)
+    return D.ContactDump(
+        timestep=1, time=1e-5, material=MATERIAL, quasistatic=dict(flag=1),
+        shapes=[disk(R), octa], walls={},
+        particles=dict(id=[1, 2], shape=[2, 1], x=[x0[0], 1.0], y=[x0[1], 1.0],
+                       theta=[theta, 0.0]),
+        contacts=contacts)
+
+
+# ------------------------------------------------------------------------- tests
+
+
+def test_help():
+    r = run_cli("--help")
+    assert r.returncode == 0
+    for opt in ("--grid", "--particles", "--quantity", "--plot", "--scheme",
+                "--shear-modulus", "--poisson", "--points", "--quiet", "mpiexec"):
+        assert opt in r.stdout, opt
+
+
+def test_disk_centre_and_diameter_against_flamant(tmp_path):
+    need_solver()
+    p = tmp_path / "disks.dump"
+    D.write_dump(p, disk_dump())
+    out = tmp_path / "disk.h5"
+    r = run_cli(p, "-o", out, "--grid", "25", "-q")
+    assert r.returncode == 0, r.stderr
+    scale = P_LINE / (math.pi * R)
+    with h5py.File(out) as f:
+        assert f.attrs["units"] == "SI (Pa, m)"
+        assert list(f["dumps/0/ids"][:]) == [1, 3]
+        for pid, theta in ((1, 0.7), (3, -2.1)):
+            g = f[f"dumps/0/particles/{pid}"]
+            pts = g["points"][:]
+            ok = g["trusted"][:]
+            pg = g["points_global"][:]
+            sg = g["sigma_global"][:]
+            sl = g["sigma"][:]
+            assert g.attrs["theta"] == theta and g.attrs["shape"] == "disk"
+            # the centre (the grid has a point there: odd N)
+            i0 = int(np.argmin(np.hypot(*pts.T)))
+            assert np.hypot(*pts[i0]) < 1e-12
+            assert sg[i0, 0] == pytest.approx(scale, rel=0.02)
+            assert sg[i0, 1] == pytest.approx(-3 * scale, rel=0.02)
+            assert abs(sg[i0, 2]) < 0.02 * scale
+            # the whole trusted field away from the load points
+            rel = pg - g.attrs["position"]
+            far = ok & (np.hypot(rel[:, 0], rel[:, 1] - R) > 0.4 * R) & \
+                (np.hypot(rel[:, 0], rel[:, 1] + R) > 0.4 * R)
+            exact = flamant(rel[far, 0], rel[far, 1], P_LINE, R)
+            err = np.abs(sg[far] - exact).max()
+            assert err < 0.03 * 3 * scale, err / scale
+            # local and global are consistent
+            assert np.allclose(rot_tensor(sl, theta), sg, rtol=0, atol=1e-9 * scale)
+            # principal stresses
+            pr = g["principal"][:]
+            assert np.all(pr[:, 0] >= pr[:, 1])
+            assert np.allclose(pr.sum(1), sg[:, 0] + sg[:, 1], rtol=0, atol=1e-8 * scale)
+            ang = g["angle"][:]
+            c, s = np.cos(ang), np.sin(ang)
+            s1 = sg[:, 0] * c * c + sg[:, 1] * s * s + 2 * sg[:, 2] * c * s
+            assert np.allclose(s1, pr[:, 0], rtol=0, atol=1e-8 * scale)
+            # balanced loads: zero imbalance
+            assert np.abs(g.attrs["imbalance_force"]).max() < 1e-6 * P_LINE
+            assert g.attrs["ncontacts"] == 2
+
+
+def test_disk_line_points(tmp_path):
+    """--points line along the global horizontal diameter (local angle -theta)."""
+    need_solver()
+    p = tmp_path / "disks.dump"
+    D.write_dump(p, disk_dump(thetas=(0.7,)))
+    out = tmp_path / "line.h5"
+    r = run_cli(p, "-o", out, "--points", "line", "--grid", "31",
+                "--line-angle", str(-math.degrees(0.7)), "--quantity", "sigma", "-q")
+    assert r.returncode == 0, r.stderr
+    scale = P_LINE / (math.pi * R)
+    with h5py.File(out) as f:
+        g = f["dumps/0/particles/1"]
+        assert "principal" not in g and "sigma_global" in g
+        rel = g["points_global"][:] - g.attrs["position"]
+        assert np.abs(rel[:, 1]).max() < 1e-12
+        ok = g["trusted"][:] & (np.abs(rel[:, 0]) < 0.9 * R)
+        exact = flamant(rel[ok, 0], rel[ok, 1], P_LINE, R)
+        assert np.abs(g["sigma_global"][:][ok] - exact).max() < 0.03 * 3 * scale
+
+
+def test_patch_octagon(tmp_path):
+    need_solver()
+    p = tmp_path / "patch.dump"
+    D.write_dump(p, patch_dump())
+    out = tmp_path / "patch.h5"
+    r = run_cli(p, "-o", out, "--grid", "15", "--particles", "1", "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        assert list(f["dumps/0/ids"][:]) == [1]
+        g = f["dumps/0/particles/1"]
+        ok = g["trusted"][:]
+        assert ok.sum() > 50
+        sg = g["sigma_global"][:][ok]
+        err = np.abs(sg - SIGMA0).max()
+        assert err < 1e-2 * np.abs(SIGMA0).max(), err
+        # local frame: R^T SIGMA0 R
+        loc = rot_tensor(SIGMA0[None, :], -0.4)[0]
+        assert np.abs(g["sigma"][:][ok] - loc).max() < 1e-2 * np.abs(SIGMA0).max()
+        assert np.abs(g.attrs["imbalance_force"]).max() < 1e-6 * 2e6 * 0.05
+        assert f["shapes/octagon/points"].shape == g["points"].shape
+
+
+def test_quantity_particles_and_multiple_dumps(tmp_path):
+    need_solver()
+    D.write_dump(tmp_path / "a_1.dump", disk_dump())
+    D.write_dump(tmp_path / "a_2.dump", disk_dump(thetas=(0.1, 0.2)))
+    out = tmp_path / "q.h5"
+    r = run_cli(str(tmp_path / "a_*.dump"), "-o", out, "--grid", "9", "--quantity",
+                "max_principal", "--particles", "3", "-q")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out) as f:
+        assert len(f.attrs["sources"]) == 2
+        assert list(f.attrs["timesteps"]) == [5000, 5000]
+        for k in ("0", "1"):
+            assert list(f[f"dumps/{k}/particles"]) == ["3"]
+            g = f[f"dumps/{k}/particles/3"]
+            assert sorted(g) == ["max_principal", "points", "points_global", "trusted"]
+        assert f.attrs["quantities"] == "max_principal"
+    # an id in no dump
+    r = run_cli(tmp_path / "a_1.dump", "-o", tmp_path / "x.h5", "--particles", "1,42")
+    assert r.returncode == 2 and "42" in r.stderr
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_not_quasistatic(tmp_path):
+    need_solver()
+    p = tmp_path / "moving.dump"
+    D.write_dump(p, disk_dump(flag=0))
+    r = run_cli(p, "-o", tmp_path / "m.h5", "--grid", "5", "--points", "centre", "-q")
+    assert r.returncode == 0 and "not quasi-static" in r.stderr
+    r = run_cli(p, "-o", tmp_path / "m2.h5", "--require-quasistatic")
+    assert r.returncode == 2 and "not quasi-static" in r.stderr
+    assert not (tmp_path / "m2.h5").exists()
+
+
+def test_plot(tmp_path):
+    need_solver()
+    pytest.importorskip("matplotlib")
+    d = disk_dump()
+    p = tmp_path / "disks.dump"
+    D.write_dump(p, d)
+    out = tmp_path / "fig.h5"
+    r = run_cli(p, "-o", out, "--grid", "21", "--plot", "--quantity", "principal")
+    assert r.returncode == 0, r.stderr
+    for q in ("sigma_xx", "tau_xy", "sigma_yy", "max_principal"):
+        png = tmp_path / f"fig_{q}.png"
+        assert png.exists() and png.stat().st_size > 10000, q
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert str(png) in r.stderr
+
+
+def _compare_h5(a, b):
+    skip = {"elapsed_s", "mpi_ranks", "command"}
+
+    def walk(ga, gb, path):
+        assert sorted(ga) == sorted(gb), path
+        assert sorted(set(ga.attrs) - skip) == sorted(set(gb.attrs) - skip), path
+        for k in ga.attrs:
+            if k in skip:
+                continue
+            va, vb = np.asarray(ga.attrs[k]), np.asarray(gb.attrs[k])
+            if va.dtype.kind == "f":
+                assert np.allclose(va, vb, rtol=1e-12, atol=0), (path, k)
+            else:
+                assert np.array_equal(va, vb), (path, k)
+        for k in ga:
+            if isinstance(ga[k], h5py.Group):
+                walk(ga[k], gb[k], f"{path}/{k}")
+            else:
+                va, vb = ga[k][()], gb[k][()]
+                assert va.shape == vb.shape and va.dtype == vb.dtype, (path, k)
+                if va.dtype.kind == "f":
+                    scale = max(np.abs(va).max(), 1e-300) if va.size else 1.0
+                    assert np.allclose(va, vb, rtol=1e-12, atol=1e-12 * scale), (path, k)
+                else:
+                    assert np.array_equal(va, vb), (path, k)
+
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        walk(fa, fb, "")
+        assert fb.attrs["mpi_ranks"] == 2
+
+
+def test_mpi_two_ranks_same_file(tmp_path):
+    need_solver()
+    if shutil.which("mpiexec") is None:
+        pytest.skip("mpiexec is not on PATH (the mpich wheel provides it next to python)")
+    pytest.importorskip("mpi4py")
+    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
+    D.write_dump(tmp_path / "p.dump", patch_dump())
+    one = tmp_path / "one.h5"
+    two = tmp_path / "two.h5"
+    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q"]
+    r1 = run_cli(*args, "-o", one)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run_cli(*args, "-o", two, mpi=2)
+    assert r2.returncode == 0, r2.stdout + r2.stderr
+    _compare_h5(one, two)
+
+
+def test_mpi_error_exit(tmp_path):
+    if shutil.which("mpiexec") is None:
+        pytest.skip("mpiexec is not on PATH")
+    pytest.importorskip("mpi4py")
+    bad = tmp_path / "bad.dump"
+    bad.write_text(mutate(CASES["unknown shape index"][0]))
+    r = run_cli(bad, "-o", tmp_path / "o.h5", mpi=2)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("unknown shape index") == 1, r.stderr
+    assert not (tmp_path / "o.h5").exists()
+
+
+MALFORMED = ["truncated in contacts", "count too small", "count too large (particles)",
+             "unknown shape index", "bad number", "section order", "ncontacts",
+             "partner missing"]
+
+
+@pytest.mark.parametrize("case", MALFORMED)
+def test_malformed_dump_exit_2(tmp_path, case):
+    fn, where, needle = CASES[case]
+    bad = tmp_path / "bad.dump"
+    bad.write_text(mutate(fn))
+    out = tmp_path / "out.h5"
+    out.write_bytes(b"previous results")
+    r = run_cli(bad, "-o", out)
+    assert r.returncode == 2, r.stderr
+    assert f"{bad}:" in r.stderr and needle in r.stderr, r.stderr
+    line = r.stderr.split(f"{bad}:", 1)[1].split(":", 1)[0]
+    assert line.isdigit(), r.stderr
+    assert "Traceback" not in r.stderr
+    # the previous output is untouched, and no temporary file is left
+    assert out.read_bytes() == b"previous results"
+    assert sorted(os.listdir(tmp_path)) == ["bad.dump", "out.h5"]
+
+
+def test_usage_errors(tmp_path):
+    r = run_cli(tmp_path / "missing.dump")
+    assert r.returncode == 2 and "missing.dump" in r.stderr
+    r = run_cli(str(tmp_path / "none_*.dump"))
+    assert r.returncode == 2 and "matches no file" in r.stderr
+    D.write_dump(tmp_path / "d.dump", disk_dump())
+    r = run_cli(tmp_path / "d.dump", "--quantity", "energy")
+    assert r.returncode == 2 and "energy" in r.stderr
+    r = run_cli(tmp_path / "d.dump", "--particles", "3-1")
+    assert r.returncode == 2 and "--particles" in r.stderr
+    r = run_cli(tmp_path / "d.dump", "-o", tmp_path / "nodir" / "x.h5")
+    assert r.returncode == 2 and "does not exist" in r.stderr
+
+
+def test_particle_list_parser():
+    from pybsem.stress import UsageError, parse_particle_list
+
+    assert parse_particle_list("1,5,7-9") == [1, 5, 7, 8, 9]
+    assert parse_particle_list(" 3 , 3,2") == [2, 3]
+    for bad in ("", "a", "4-2", "0", "1,,x"):
+        with pytest.raises(UsageError):
+            parse_particle_list(bad)
+
+
+def test_rotation_and_principal_helpers():
+    from pybsem.stress import principal_stresses, rotate_stress
+
+    rng = np.random.default_rng(1)
+    s = rng.normal(size=(20, 3))
+    th = 0.83
+    g = rotate_stress(s, th)
+    c, n = math.cos(th), math.sin(th)
+    Rm = np.array([[c, -n], [n, c]])
+    for i in range(20):
+        T = np.array([[s[i, 0], s[i, 2]], [s[i, 2], s[i, 1]]])
+        G = Rm @ T @ Rm.T
+        assert np.allclose(g[i], [G[0, 0], G[1, 1], G[0, 1]])
+        w = np.linalg.eigvalsh(T)
+        pr, ang = principal_stresses(s[i:i + 1])
+        assert np.allclose(pr[0], w[::-1])
+        v = np.array([math.cos(ang[0]), math.sin(ang[0])])
+        assert np.allclose(T @ v, pr[0, 0] * v)
