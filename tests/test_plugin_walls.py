@@ -1,0 +1,161 @@
+"""fix bsem/wall and fix bsem/bar against hand-computed forces (contact-model.md 4), the
+quasi-static fix and compute bsem/contact/local on the same scenes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bsem_scenes import A, DISK, DISK_R, SQUARE, SQUARE_H, header, particles, physics, write_shapes
+from pybsem.dump import read_dump
+
+KN = 1e7
+
+
+def rows_of(d, pid):
+    C = d.contacts
+    sel = C["id"] == pid
+    return {k: np.asarray(v)[sel] for k, v in C.items()}
+
+
+def test_disk_resting_on_bottom_wall_gets_kn_delta(lmp, tmp_path):
+    write_shapes(tmp_path)
+    delta = 2.5e-5
+    y = DISK_R - delta
+    script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(0.0, y, DISK, 0.0)])
+              + physics(kn=KN) + """fix w all bsem/wall ylo 0.0
+run 0
+print "WALL $(f_w[1]:%.17g) $(f_w[2]:%.17g)"
+write_contact_dump c.dump
+""")
+    r = lmp.run(script, tmp_path).check()
+    d = read_dump(tmp_path / "c.dump")
+    c = rows_of(d, 1)
+    assert list(c["partner"]) == [-3] and list(c["role"]) == ["disk"]
+    assert c["vertex"][0] == 0 and c["edge"][0] == -1
+    assert c["delta"][0] == pytest.approx(delta, rel=1e-9)
+    assert c["fy"][0] == pytest.approx(KN * delta, rel=1e-9) and c["fx"][0] == 0.0
+    # the middle of the overlap: half an overlap below the wall line
+    assert c["px"][0] == 0.0 and c["py"][0] == pytest.approx(-delta / 2, rel=1e-6)
+    P = d.particles
+    assert P["fy"][0] == pytest.approx(KN * delta, rel=1e-9) and P["torque"][0] == 0.0
+    assert P["ncontacts"][0] == 1
+    assert d.walls == {-3: ("ylo", 0.0)}
+    line = [l for l in r.output.splitlines() if l.startswith("WALL")][-1].split()
+    assert float(line[1]) == 0.0
+    assert float(line[2]) == pytest.approx(-KN * delta, rel=1e-9)    # force on the wall
+
+
+@pytest.mark.parametrize("wall,pos,centre", [
+    ("xlo", 0.0, (SQUARE_H + A - 3e-5, 0.0)),
+    ("xhi", 0.0, (-(SQUARE_H + A - 3e-5), 0.0)),
+    ("ylo", 0.0, (0.0, SQUARE_H + A - 3e-5)),
+    ("yhi", 0.0, (0.0, -(SQUARE_H + A - 3e-5))),
+])
+def test_square_vertices_on_a_wall(lmp, tmp_path, wall, pos, centre):
+    """A slightly rotated square: its two vertices nearest the wall overlap by different
+    amounts; forces, points and the torque against numpy."""
+    write_shapes(tmp_path)
+    theta = 0.001
+    script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(centre[0], centre[1], SQUARE, theta)])
+              + physics(kn=KN) + f"""fix w all bsem/wall {wall} {pos}
+run 0
+write_contact_dump c.dump
+""")
+    lmp.run(script, tmp_path).check()
+    d = read_dump(tmp_path / "c.dump")
+    # expected
+    N = {"xlo": (1, 0), "xhi": (-1, 0), "ylo": (0, 1), "yhi": (0, -1)}[wall]
+    N = np.array(N, float)
+    s = np.array(centre)
+    R = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    core = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * SQUARE_H
+    exp = []
+    for k, v in enumerate(core):
+        X = s + R @ v
+        dist = N @ X - N @ np.array([pos, pos])
+        delta = A - dist
+        if delta > 0:
+            p = X - (A - delta / 2) * N
+            F = KN * delta * N
+            exp.append((k, delta, p, F))
+    assert len(exp) == 2
+    c = rows_of(d, 1)
+    assert sorted(c["vertex"]) == [e[0] for e in exp]
+    tq = 0.0
+    for k, delta, p, F in exp:
+        j = list(c["vertex"]).index(k)
+        assert c["role"][j] == "active" and c["edge"][j] == -1 and c["partner"][j] == -{
+            "xlo": 1, "xhi": 2, "ylo": 3, "yhi": 4}[wall]
+        assert c["delta"][j] == pytest.approx(delta, rel=1e-9)
+        assert np.allclose([c["px"][j], c["py"][j]], p, rtol=0, atol=1e-15)
+        assert np.allclose([c["fx"][j], c["fy"][j]], F, rtol=1e-9, atol=1e-9)
+        r = p - s
+        tq += r[0] * F[1] - r[1] * F[0]
+    P = d.particles
+    assert P["torque"][0] == pytest.approx(tq, rel=1e-9)
+    assert tq != 0.0
+
+
+def test_bar_on_one_particle_carries_the_bar_force(lmp, tmp_path):
+    """A disk between the bottom wall and the bar: at rest the bar's reaction is exactly the
+    applied force, both overlaps are F/kn and the criteria hold."""
+    write_shapes(tmp_path)
+    FY = -1000.0
+    delta = -FY / KN
+    script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(0.0, DISK_R, DISK, 0.0)])
+              + physics(kn=KN, zeta=0.5, dt=1e-5, alpha=0.5) + f"""fix w all bsem/wall ylo 0.0
+fix bar all bsem/bar y {2 * DISK_R + 1e-4!r} force {FY!r} mass 1.0 damping 3000
+fix qs all bsem/quasistatic every 10
+compute cl all bsem/contact/local
+dump dl all local 20000 local.txt index c_cl[1] c_cl[2] c_cl[3] c_cl[4] c_cl[5] c_cl[6] c_cl[7] c_cl[8] c_cl[9] c_cl[10]
+dump_modify dl format float %.17g
+thermo_style custom step f_bar[1] f_bar[2] f_bar[3] f_w[2] f_qs f_qs[5]
+run 20000
+print "BAR $(f_bar[1]:%.17g) $(f_bar[2]:%.17g) $(f_bar[3]:%.17g) $(f_bar[4]:%.17g) $(f_bar[5]) $(f_w[2]:%.17g) $(f_qs) $(f_qs[6]:%.17g) $(f_qs[7]:%.17g)"
+write_contact_dump c.dump
+""")
+    r = lmp.run(script, tmp_path).check()
+    v = [l for l in r.output.splitlines() if l.startswith("BAR")][-1].split()[1:]
+    ybar, vbar, react, applied, ncon, fwall, qs, ef, et = map(float, v)
+    assert applied == FY and ncon == 1
+    assert react == pytest.approx(-FY, rel=1e-9)
+    assert fwall == pytest.approx(FY, rel=1e-9)     # the particle pushes the wall down
+    assert ybar == pytest.approx(2 * DISK_R - 2 * delta, rel=1e-9)
+    assert abs(vbar) < 1e-8
+    assert qs == 1.0
+    assert ef == pytest.approx(1e-6 * DISK_R * KN) and et == pytest.approx((1e-3 * DISK_R) ** 2 * 2e6)
+    d = read_dump(tmp_path / "c.dump")
+    assert d.quasistatic["flag"] == 1
+    assert d.walls[-5][0] == "bar" and d.walls[-5][1] == pytest.approx(ybar, rel=1e-15)
+    c = rows_of(d, 1)
+    assert sorted(c["partner"]) == [-5, -3]
+    j = list(c["partner"]).index(-5)
+    assert c["fy"][j] == pytest.approx(FY, rel=1e-9) and c["py"][j] == pytest.approx(ybar + delta / 2)
+    # compute bsem/contact/local: the same rows as the dump (role as a number)
+    lines = (tmp_path / "local.txt").read_text().splitlines()
+    k = max(i for i, l in enumerate(lines) if l.startswith("ITEM: ENTRIES"))
+    rows = np.array([[float(x) for x in l.split()[1:]] for l in lines[k + 1:] if l.strip()])
+    rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))]
+    assert rows.shape == (2, 10)
+    dump_rows = np.column_stack([c["id"], c["partner"], c["px"], c["py"], c["fx"], c["fy"],
+                                 np.full(2, 2.0), c["vertex"], c["edge"], c["delta"]])
+    dump_rows = dump_rows[np.lexsort((dump_rows[:, 1], dump_rows[:, 0]))]
+    assert np.array_equal(rows, dump_rows)
+
+
+def test_walls_alone_do_nothing_far_away(lmp, tmp_path):
+    """A particle far from every wall has no wall contact and no wall force."""
+    write_shapes(tmp_path)
+    script = (header((-0.1, 0.1, -0.1, 0.1)) + particles([(0.0, 0.0, SQUARE, 0.3)]) + physics()
+              + """fix w all bsem/wall xlo -0.05 xhi 0.05 ylo -0.05 yhi 0.05
+run 10
+print "W $(f_w[1]) $(f_w[2]) $(f_w[3]) $(f_w[4]) $(f_w[5]) $(f_w[6]) $(f_w[7]) $(f_w[8])"
+write_contact_dump c.dump
+""")
+    r = lmp.run(script, tmp_path).check()
+    v = [l for l in r.output.splitlines() if l.startswith("W ")][-1].split()[1:]
+    assert [float(x) for x in v] == [0.0] * 8
+    d = read_dump(tmp_path / "c.dump")
+    assert len(d.contacts["id"]) == 0
+    assert sorted(d.walls) == [-4, -3, -2, -1]
