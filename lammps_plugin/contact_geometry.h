@@ -30,7 +30,11 @@ struct CoreFeature {
 };
 
 /* contact-model.md 2, step 1: over every edge the clamped projection, the smallest
-   |X - Y_e| (ties: the lower edge index); Y_e = A exactly when t <= 0, B when t >= 1. */
+   distance (compared as dx*dx + dy*dy; ties: the lower edge index); Y_e = A exactly when
+   t <= 0, B when t >= 1. A two-vertex core (a segment, edges 0->1 and 1->0 on the same
+   line) is projected on edge 0 only, and an interior closest point is edge 0 when X is on
+   edge 0's outer side (cross(B - A, X - A) < 0), else edge 1: the edge that faces X (the
+   literal two-edge minimum would be decided by rounding). */
 inline void closest_feature(const double X[2], const double *xy, int n, CoreFeature &f)
 {
   f.inside = false;
@@ -39,22 +43,24 @@ inline void closest_feature(const double X[2], const double *xy, int n, CoreFeat
     f.vertex = 0;
     f.Y[0] = xy[0];
     f.Y[1] = xy[1];
-    const double dx = X[0] - f.Y[0], dy = X[1] - f.Y[1];
+    const double dx = f.Y[0] - X[0], dy = f.Y[1] - X[1];
     f.d = std::sqrt(dx * dx + dy * dy);
     return;
   }
+  const int ne = (n >= 3) ? n : 1;
   bool all_left = (n >= 3);
-  double best = 0.0;
+  double best = 0.0, best_cross = 0.0;
   f.edge = -1;
   f.vertex = -1;
-  for (int e = 0; e < n; e++) {
+  for (int e = 0; e < ne; e++) {
     const int e1 = (e + 1 == n) ? 0 : e + 1;
     const double ax = xy[2 * e], ay = xy[2 * e + 1];
     const double bx = xy[2 * e1], by = xy[2 * e1 + 1];
     const double abx = bx - ax, aby = by - ay;
-    const double axx = X[0] - ax, axy = X[1] - ay;
-    if (all_left && !(abx * axy - aby * axx > 0.0)) all_left = false;
-    const double t = (axx * abx + axy * aby) / (abx * abx + aby * aby);
+    const double wx = X[0] - ax, wy = X[1] - ay;
+    const double cross = abx * wy - aby * wx;
+    if (!(cross > 0.0)) all_left = false;
+    const double t = (wx * abx + wy * aby) / (abx * abx + aby * aby);
     double yx, yy;
     int vert;
     if (t <= 0.0) {
@@ -70,17 +76,19 @@ inline void closest_feature(const double X[2], const double *xy, int n, CoreFeat
       yy = ay + t * aby;
       vert = -1;
     }
-    const double dx = X[0] - yx, dy = X[1] - yy;
-    const double d = std::sqrt(dx * dx + dy * dy);
-    if (f.edge < 0 || d < best) {
-      best = d;
+    const double dx = yx - X[0], dy = yy - X[1];
+    const double d2 = dx * dx + dy * dy;
+    if (f.edge < 0 || d2 < best) {
+      best = d2;
+      best_cross = cross;
       f.edge = e;
       f.vertex = vert;
       f.Y[0] = yx;
       f.Y[1] = yy;
     }
   }
-  f.d = best;
+  if (n == 2 && f.vertex < 0 && !(best_cross < 0.0)) f.edge = 1;
+  f.d = std::sqrt(best);
   f.inside = all_left;
 }
 

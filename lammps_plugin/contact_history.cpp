@@ -10,7 +10,7 @@
 using namespace LAMMPS_NS;
 
 ContactHistory::ContactHistory(LAMMPS *lmp, FixBsemShape *shapefix) :
-    Pointers(lmp), fix(shapefix), array(nullptr), nslot(0), scratch(0.0)
+    Pointers(lmp), fix(shapefix), array(nullptr), nslot(0)
 {
   refresh();
 }
@@ -47,23 +47,14 @@ const double *ContactHistory::find(int i, double partner, double code, double di
 double *ContactHistory::find_or_add(int i, double partner, double code, double dir)
 {
   double *s = array[i];
-  const bool setup = update->setupflag;
   const double stamp = (double) update->ntimestep;
   int k = 0;
   for (; k < nslot; k++, s += NVALUE) {
     if (s[0] == 0.0) break;
     if (s[0] == partner && s[1] == code && s[2] == dir) {
-      if (setup) {
-        scratch = s[3];
-        return &scratch;
-      }
       s[4] = stamp;
       return s + 3;
     }
-  }
-  if (setup) {    // read only: a new contact starts at xi = 0
-    scratch = 0.0;
-    return &scratch;
   }
   if (k == nslot)
     error->one(FLERR,
@@ -80,7 +71,6 @@ double *ContactHistory::find_or_add(int i, double partner, double code, double d
 
 void ContactHistory::end_step(int i, double owner)
 {
-  if (update->setupflag) return;
   const double stamp = (double) update->ntimestep;
   double *s = array[i];
   int keep = 0;

@@ -20,13 +20,14 @@
        hist.end_step(i, owner);                      // per local atom, after its contacts
    end_step() forgets that owner's slots not found in this evaluation.
 
-   Setup rule (update->setupflag, the force evaluation of run/minimize setup): the
-   history is read but neither advanced nor stored: pass hist.dt() (0 in setup, else
-   update->dt) as contact_force()'s dt, so that F_t = -kt xi_stored (capped); find_or_add()
-   returns a scratch copy of the stored xi (0 for a new contact), valid until the next
-   call, and end_step() does nothing. So the setup forces of a run equal the last forces of
-   the previous run, `run N; run M` equals `run N+M`, and a restart continues exactly (the
-   rule of LAMMPS pair granular). */
+   Setup rule (update->setupflag: the force evaluation at the start of a run/minimize): a
+   normal evaluation whose history increment is zero. Pass hist.dt() (0 in setup, else
+   update->dt) as contact_force()'s dt: F_t = -kt xi_stored, the Coulomb clamp applies,
+   new contacts start at 0 and contacts not found are forgotten, as at any step. So the
+   history, hence `run N; run M`, continues exactly like `run N+M` (pybsem.dem's setup()
+   does the same); only a velocity-dependent force (damp_normal > 0) differs at the setup
+   of the second run, which LAMMPS evaluates with the full-step velocities (use
+   `run M pre no` to continue bit for bit). */
 #ifndef BSEM_CONTACT_HISTORY_H
 #define BSEM_CONTACT_HISTORY_H
 
@@ -65,7 +66,6 @@ class ContactHistory : protected Pointers {
   FixBsemShape *fix;
   double **array;
   int nslot;
-  double scratch;
 };
 
 }    // namespace LAMMPS_NS

@@ -301,8 +301,8 @@ void PairBsem::compute(int eflag, int vflag)
             if (!xiA) xi = *xiB;
           }
           contact_force(claw, c.delta, c.N, vrel, meff, dt, &xi, F);
-          if (xiA && !update->setupflag) *xiA = xi;
-          if (xiB && !update->setupflag) *xiB = xi;
+          if (xiA) *xiA = xi;
+          if (xiB) *xiB = xi;
         } else {
           contact_force(claw, c.delta, c.N, vrel, meff, dt, nullptr, F);
         }
