@@ -30,9 +30,11 @@ class QuasiStaticResult:
 
 
 def run_to_quasistatic(scene, max_steps=200_000, check_every=1000, e_f=None, e_tau=None,
-                       e_v=1e-4, e_w=1e-4, progress=False, stream=None):
+                       e_v=1e-4, e_w=1e-4, progress=False, stream=None,
+                       include_bar=True):
     """Step ``scene`` in chunks of ``check_every`` until ``scene.quasistatic(...)`` holds or
-    ``max_steps`` steps have run. ``progress``: True prints one line per check (or per
+    ``max_steps`` steps have run (checked after every chunk, never before the first one).
+    ``include_bar``: see :meth:`Scene.quasistatic`. ``progress``: True prints one line per check (or per
     ``progress`` checks if an int) on ``stream`` (stderr); a callable gets each trace row."""
     d = scene.default_tolerances()
     tol = (d[0] if e_f is None else float(e_f), d[1] if e_tau is None else float(e_tau),
@@ -42,13 +44,13 @@ def run_to_quasistatic(scene, max_steps=200_000, check_every=1000, e_f=None, e_t
     t0 = time.perf_counter()
     trace = []
     done = 0
-    q = scene.quasistatic(*tol)
+    q = (False,) + scene.quasistatic(*tol)[1:]
     k = 0
     while not q[0] and done < max_steps:
         n = min(int(check_every), max_steps - done)
         scene.step(n)
         done += n
-        q = scene.quasistatic(*tol)
+        q = scene.quasistatic(*tol, include_bar=include_bar)
         row = (scene.step_count, scene.time, scene.energy(), q[1], q[2], q[3], q[4])
         trace.append(row)
         k += 1

@@ -456,9 +456,13 @@ class Scene:
         a = self.a_min
         return 1e-6 * a * self.kn, (1e-3 * a) ** 2 * self.kt, 1e-4, 1e-4
 
-    def quasistatic(self, e_f=None, e_tau=None, e_v=1e-4, e_w=1e-4):
+    def quasistatic(self, e_f=None, e_tau=None, e_v=1e-4, e_w=1e-4, include_bar=True):
         """(flag, max_F, max_tau, max_v, max_omega): paper eqs. 30-31 (contract section 7)
-        on the undamped contact forces of the last evaluation and the current velocities."""
+        on the undamped contact forces of the last evaluation and the current velocities;
+        the maxima are over the particles. With a bar and ``include_bar`` (the proposal of
+        docs/reference-dem.md), the flag also needs the bar at rest and balanced:
+        ``|F_y + reaction| <= e_f`` and ``|v_bar| <= e_v`` (else a packing the bar has not
+        reached yet is "quasi-static"); ``include_bar=False`` is contract v1 literally."""
         self._ensure()
         d = self.default_tolerances()
         e_f = d[0] if e_f is None else float(e_f)
@@ -470,7 +474,16 @@ class Scene:
         mv = float(np.max(np.hypot(self._vel[:, 0], self._vel[:, 1])))
         mw = float(np.max(np.abs(self._omega)))
         flag = mf <= e_f and mt <= e_tau and mv <= e_v and mw <= e_w
+        if include_bar and self._bar[0]:
+            flag = flag and abs(self._bar[4] + self._bar[7]) <= e_f and abs(self._bar[2]) <= e_v
         return bool(flag), mf, mt, mv, mw
+
+    def bar_balance(self):
+        """(F_y + reaction, v_bar) of the bar (N, m/s), or None without a bar."""
+        if not self._bar[0]:
+            return None
+        self._ensure()
+        return float(self._bar[4] + self._bar[7]), float(self._bar[2])
 
     def energy(self, parts=False):
         """Kinetic (translational + rotational, + the bar's) + elastic (0.5 kn delta^2 per
@@ -484,8 +497,8 @@ class Scene:
         fr = self.mu > 0 and self.kt > 0
         el_t = 0.5 * self.kt * float(np.sum(cf[:, 5] ** 2)) if fr else 0.0
         b = self._bar
-        kin_b = 0.5 * b[3] * b[2] ** 2 if b[0] else 0.0
-        pot_b = -b[4] * b[1] if b[0] else 0.0
+        kin_b = float(0.5 * b[3] * b[2] ** 2) if b[0] else 0.0
+        pot_b = float(-b[4] * b[1]) if b[0] else 0.0
         d = dict(kinetic_translation=kin_t, kinetic_rotation=kin_r, elastic_normal=el_n,
                  elastic_tangential=el_t, bar_kinetic=kin_b, bar_potential=pot_b)
         d["total"] = sum(d.values())
