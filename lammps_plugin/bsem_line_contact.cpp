@@ -60,7 +60,9 @@ int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHis
   const double *s = atom->x[i];
   const double *v = atom->v[i];
   const double w = atom->omega[i][2];
-  const double dt = lmp->update->dt;
+  // at the setup of a run the history is read, not advanced (contact_history.h): the force
+  // is that of the stored xi, as at the end of the previous step
+  const double dt = lmp->update->setupflag ? 0.0 : lmp->update->dt;
   const double *N = line.N;
 
   // a particle whose centre is past the line has gone through it
