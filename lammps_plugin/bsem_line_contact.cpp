@@ -49,6 +49,13 @@ static const char *line_axis(const BsemLine &line)
   return (line.wall_id == BSEM_XLO || line.wall_id == BSEM_XHI) ? "x" : "y";
 }
 
+// "the xlo wall", "the bar"
+static std::string line_label(const BsemLine &line)
+{
+  if (line.wall_id == BSEM_BAR) return "the bar";
+  return std::string("the ") + bsem_wall_name(line.wall_id) + " wall";
+}
+
 /* ---------------------------------------------------------------------- */
 
 int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHistory *hist,
@@ -70,9 +77,9 @@ int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHis
   if (!(dcentre > 0.0))
     lmp->error->one(FLERR,
                     "{}: the centre of particle {} ({:.17g}, {:.17g}) is on the wrong side of "
-                    "the {} wall at {} = {:.17g} at step {}: it went through (time step too "
+                    "{} at {} = {:.17g} at step {}: it went through (time step too "
                     "large or kn too small) or started there",
-                    who, atom->tag[i], s[0], s[1], bsem_wall_name(line.wall_id), line_axis(line),
+                    who, atom->tag[i], s[0], s[1], line_label(line), line_axis(line),
                     line.position, lmp->update->ntimestep);
 
   int n = 0;
@@ -142,9 +149,9 @@ void LAMMPS_NS::bsem_check_line_side(LAMMPS *lmp, int groupbit, const BsemLine &
   MPI_Bcast(bad, 3, MPI_DOUBLE, out.rank, lmp->world);
   const char *side = (line.N[0] + line.N[1] > 0.0) ? ">" : "<";
   lmp->error->all(FLERR,
-                  "{}: particle {} at ({:.17g}, {:.17g}) is on the wrong side of the {} wall at "
+                  "{}: particle {} at ({:.17g}, {:.17g}) is on the wrong side of {} at "
                   "{} = {:.17g}: its centre must have {} {} {:.17g}",
-                  who, (long long) bad[0], bad[1], bad[2], bsem_wall_name(line.wall_id),
+                  who, (long long) bad[0], bad[1], bad[2], line_label(line),
                   line_axis(line), line.position, line_axis(line), side, line.position);
 }
 

@@ -20,7 +20,7 @@ using namespace FixConst;
 FixBsemWall::FixBsemWall(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), rec_step(-1), reduced_step(-1), fshape(nullptr), history(nullptr)
 {
-  if (narg < 5)
+  if (narg < 4)
     error->all(FLERR, "Illegal fix bsem/wall command: expected 'fix ID group bsem/wall "
                       "xlo X | xhi X | ylo Y | yhi Y ...' (at least one wall)");
   int iarg = 3;

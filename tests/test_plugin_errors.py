@@ -1,0 +1,110 @@
+"""Wrong inputs stop LAMMPS with a clear message naming the problem (never a crash)."""
+
+import pytest
+
+from bsem_scenes import DISK, SQUARE, header, particles, physics, write_shapes
+
+BASE = None
+
+
+def base(parts=((0.0, 0.0, SQUARE, 0.0),)):
+    return header((-0.1, 0.1, -0.1, 0.1)) + particles(list(parts))
+
+
+CASES = [
+    # fix bsem/wall
+    ("wall_bad_keyword", base() + physics() + "fix w all bsem/wall zlo 0.0\n",
+     "Illegal fix bsem/wall command: unknown keyword zlo"),
+    ("wall_no_value", base() + physics() + "fix w all bsem/wall xlo\n",
+     "keyword xlo needs a position"),
+    ("wall_no_wall", base() + physics() + "fix w all bsem/wall\n",
+     "at least one wall"),
+    ("wall_bad_number", base() + physics() + "fix w all bsem/wall xlo abc\n",
+     "abc"),
+    ("wall_twice", base() + physics() + "fix w all bsem/wall xlo -0.05 xlo -0.04\n",
+     "wall xlo given twice"),
+    ("wall_crossed", base() + physics() + "fix w all bsem/wall xlo 0.05 xhi -0.05\n",
+     "xlo = 0.05 is not below xhi = -0.05"),
+    ("wall_no_pair", base() + "fix w all bsem/wall ylo -0.05\nfix move all bsem/nve2d\nrun 0\n",
+     "fix w bsem/wall requires pair_style bsem"),
+    ("wall_wrong_side", base() + physics() + "fix w all bsem/wall xlo 0.02\nrun 0\n",
+     "particle 1 at (0, 0) is on the wrong side of the xlo wall at x = 0.02: its centre must "
+     "have x > 0.02"),
+    ("wall_wrong_side_yhi", base() + physics() + "fix w all bsem/wall yhi -0.02\nrun 0\n",
+     "is on the wrong side of the yhi wall at y = -0.02: its centre must have y < -0.02"),
+    ("wall_two_fixes", base() + physics()
+     + "fix a all bsem/wall ylo -0.05\nfix b all bsem/wall ylo -0.06\nrun 0\n",
+     "wall ylo is defined by both fix a and fix b"),
+    # fix bsem/bar
+    ("bar_missing_mass", base() + physics() + "fix b all bsem/bar y 0.05 force -10\n",
+     "Illegal fix bsem/bar command: missing mass"),
+    ("bar_bad_mass", base() + physics() + "fix b all bsem/bar y 0.05 force -10 mass -1\n",
+     "mass must be > 0"),
+    ("bar_bad_keyword", base() + physics() + "fix b all bsem/bar y 0.05 force -10 mass 1 spring 3\n",
+     "unknown keyword spring"),
+    ("bar_no_value", base() + physics() + "fix b all bsem/bar y 0.05 force -10 mass\n",
+     "keyword mass needs a value"),
+    ("bar_below", base() + physics() + "fix b all bsem/bar y -0.05 force -10 mass 1\nrun 0\n",
+     "is on the wrong side of the bar at y = -0.05"),
+    ("bar_two", base() + physics()
+     + "fix b all bsem/bar y 0.05 force -10 mass 1\nfix c all bsem/bar y 0.06 force -10 mass 1\nrun 0\n",
+     "only one fix bsem/bar"),
+    ("bar_no_pair", base() + "fix b all bsem/bar y 0.05 force -10 mass 1\nfix move all bsem/nve2d\nrun 0\n",
+     "fix b bsem/bar requires pair_style bsem"),
+    # fix bsem/quasistatic
+    ("qs_every", base() + physics() + "fix q all bsem/quasistatic every 0\n",
+     "every N needs N > 0"),
+    ("qs_no_every", base() + physics() + "fix q all bsem/quasistatic 10\n",
+     "Illegal fix bsem/quasistatic command: expected"),
+    ("qs_bad_keyword", base() + physics() + "fix q all bsem/quasistatic every 10 speed 1\n",
+     "unknown keyword speed"),
+    ("qs_bad_threshold", base() + physics() + "fix q all bsem/quasistatic every 10 force -1\n",
+     "force threshold must be > 0"),
+    ("qs_no_pair", base() + "fix q all bsem/quasistatic every 10\nfix move all bsem/nve2d\nrun 0\n",
+     "fix bsem/quasistatic requires pair_style bsem"),
+    # write_contact_dump
+    ("dump_no_file", base() + physics() + "run 0\nwrite_contact_dump\n",
+     "Illegal write_contact_dump command: expected 'write_contact_dump FILE'"),
+    ("dump_extra", base() + physics() + "run 0\nwrite_contact_dump a.dump b\n",
+     "got an extra argument b"),
+    ("dump_no_run", base() + physics() + "run 0\nfix w all bsem/wall ylo -0.05\nwrite_contact_dump a.dump\n",
+     "fix w bsem/wall has no contact records yet (no force evaluation since it was defined): run 0 first"),
+    ("dump_bad_dir", base() + physics() + "run 0\nwrite_contact_dump no/such/dir/a.dump\n",
+     "write_contact_dump: cannot open no/such/dir/a.dump.tmp"),
+    ("dump_no_shape", header((-0.1, 0.1, -0.1, 0.1)) + "write_contact_dump a.dump\n",
+     "write_contact_dump requires fix bsem/shape"),
+    # compute bsem/contact/local
+    ("compute_arg", base() + physics() + "compute c all bsem/contact/local extra\n",
+     "unknown keyword extra"),
+]
+
+
+@pytest.mark.parametrize("name,script,message", CASES, ids=[c[0] for c in CASES])
+def test_error_message(lmp, tmp_path, name, script, message):
+    write_shapes(tmp_path)
+    r = lmp.run(script, tmp_path)
+    assert r.returncode != 0, r.output[-3000:]
+    assert "ERROR" in r.output, r.output[-3000:]
+    assert message in r.output, r.output[-3000:]
+    assert "Segmentation" not in r.output and "signal" not in r.output.lower()
+    if name == "dump_bad_dir":
+        assert not (tmp_path / "no").exists()
+
+
+def test_failed_dump_leaves_no_partial_file(lmp, tmp_path):
+    """A dump into a directory that cannot be written leaves neither FILE nor FILE.tmp."""
+    write_shapes(tmp_path)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    (ro / "c.dump").mkdir()    # FILE is a directory: the rename fails after writing FILE.tmp
+    r = lmp.run(base() + physics() + "run 0\nwrite_contact_dump ro/c.dump\n", tmp_path)
+    assert r.returncode != 0
+    assert "write_contact_dump: cannot rename ro/c.dump.tmp to ro/c.dump" in r.output
+    assert not (ro / "c.dump.tmp").exists()
+
+
+def test_star_is_the_step(lmp, tmp_path):
+    write_shapes(tmp_path)
+    r = lmp.run(base() + physics() + "run 7\nwrite_contact_dump c.*.dump\n", tmp_path).check()
+    assert (tmp_path / "c.7.dump").is_file()
+    assert "wrote contact dump c.7.dump (1 particles, 0 contacts)" in r.output
