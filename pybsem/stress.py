@@ -212,6 +212,13 @@ class ShapeOperator:
         self.point_mode = points
         self._tri = None
 
+    def prepare(self):
+        """Build the traction-to-stress operator at the fixed points now (the solver caches
+        it), so that every particle then costs the same."""
+        fn = getattr(self.solver, "operator", None)
+        if callable(fn):
+            fn(self.points)
+
     def _inside(self, pts):
         # strictly inside the BEM boundary, a hair away from it
         margin = 1e-9 * self.shape.bounding_radius
@@ -684,7 +691,10 @@ def _plot(args, paths, dumps, tasks, results, ops):
             sg = der["_sigma_global"]
             vals = {"sigma_xx": sg[:, 0], "tau_xy": sg[:, 2], "sigma_yy": sg[:, 1],
                     "max_principal": principal_stresses(sg)[0][:, 0]}
-            parts.append((der["points_global"], op.triangles(), op.trusted,
+            tri = op.triangles()
+            pg = der["points_global"]
+            tri = Triangulation(pg[:, 0], pg[:, 1], tri) if tri.shape[0] else None
+            parts.append((pg, tri, op.trusted,
                           {q: v / 1e6 for q, v in vals.items()},
                           _to_global(shape.outline(), th, s),
                           _to_global(op.trusted_outline(), th, s)))
@@ -711,16 +721,17 @@ def _plot(args, paths, dumps, tasks, results, ops):
                 patch = Polygon(clip, closed=True, transform=ax.transData, facecolor="none",
                                 edgecolor="none")
                 ax.add_patch(patch)
-                if tri.shape[0]:
-                    tr = Triangulation(pg[:, 0], pg[:, 1], tri)
-                    art = ax.tripcolor(tr, np.clip(vals[q], vmin, vmax), shading="gouraud",
+                if tri is not None:
+                    art = ax.tripcolor(tri, np.clip(vals[q], vmin, vmax), shading="gouraud",
                                        cmap="turbo", vmin=vmin, vmax=vmax, rasterized=True)
                     art.set_clip_path(patch)
+                    art.set_in_layout(False)  # limits are set: keep layout cheap
                 else:
                     art = ax.scatter(pg[trusted, 0], pg[trusted, 1], c=vals[q][trusted], s=10,
                                      cmap="turbo", vmin=vmin, vmax=vmax)
                 mappable = art
-                ax.plot(outline[:, 0], outline[:, 1], color="k", lw=0.6)
+                (line,) = ax.plot(outline[:, 0], outline[:, 1], color="k", lw=0.6)
+                line.set_in_layout(False)
             for partner, (name, pos) in d.walls.items():
                 color = "tab:red" if name == "bar" else "0.3"
                 if name in ("xlo", "xhi"):
@@ -765,6 +776,7 @@ def run(argv=None) -> int:
     rank = comm.Get_rank() if comm is not None else 0
     size = comm.Get_size() if comm is not None else 1
     t0 = time.perf_counter()
+    timing = {}
 
     status, message, code = 0, None, 0
     try:
@@ -777,10 +789,24 @@ def run(argv=None) -> int:
         if not ops:
             raise ComputeError("no particle can be computed (every shape is unsupported)")
         mine = _distribute(tasks, dumps, size)[rank]
-        label = "stress" if size == 1 else f"stress (rank 0 of {size})"
-        prog = Progress(len(mine), label=label, enabled=(rank == 0 and not args.quiet))
+        my_keys = []
+        for i in mine:
+            key = shape_key(dumps[tasks[i][0]].shape_of(tasks[i][1]))
+            if key in ops and key not in my_keys:
+                my_keys.append(key)
+        label = "" if size == 1 else f" (rank 0 of {size})"
+        prog = Progress(len(my_keys), label="BEM operators" + label, unit="shapes",
+                        enabled=(rank == 0 and not args.quiet), interval=2.0)
+        for key in my_keys:
+            ops[key].prepare()
+            prog.update()
+        prog.close()
+        timing["operators"] = time.perf_counter() - t0
+        prog = Progress(len(mine), label="stress" + label,
+                        enabled=(rank == 0 and not args.quiet))
         local = _compute(tasks, mine, dumps, ops, prog)
         prog.close()
+        timing["particles"] = time.perf_counter() - t0 - timing["operators"]
     except (UsageError, _dump.DumpFormatError) as exc:
         status, message, code = 1, str(exc), 2
     except ComputeError as exc:
@@ -834,11 +860,16 @@ def run(argv=None) -> int:
         elapsed = time.perf_counter() - t0
         _write_hdf5(args.output, args, paths, dumps, tasks, results, ops, skipped_shapes,
                     quantities, size, elapsed)
+        t1 = time.perf_counter()
         pngs = _plot(args, paths, dumps, tasks, results, ops) if args.plot else []
+        t2 = time.perf_counter()
         npts = sorted({op.points.shape[0] for op in ops.values()})
+        phases = (f"operators {timing['operators']:.1f} s, particles "
+                  f"{timing['particles']:.1f} s, writing {t1 - t0 - elapsed:.1f} s"
+                  + (f", figures {t2 - t1:.1f} s" if args.plot else ""))
         _say(args, rank, f"wrote {args.output}: {len(results)} particles from {len(dumps)} "
              f"dump(s), {', '.join(map(str, npts))} points per particle, "
-             f"{time.perf_counter() - t0:.2f} s on {size} rank(s)")
+             f"{t2 - t0:.2f} s on {size} rank(s) ({phases})")
         for fn in pngs:
             _say(args, rank, f"wrote {fn}")
         ok = True
