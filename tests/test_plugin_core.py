@@ -584,3 +584,38 @@ def test_two_ranks_forces_exactly_opposite_across_the_boundary(plugin, tmp_path)
         assert np.array_equal(b[1, 1:3], -b[0, 1:3])
         nonzero += bool(np.any(b[0, 1:3] != 0.0))
     assert nonzero > 10
+
+
+# ------------------------------------------------------------------------------------------
+# restart: the pair settings and the history come back
+# ------------------------------------------------------------------------------------------
+
+
+def test_restart_continues_exactly(plugin, tmp_path):
+    d = 2 * R_DISK - 1e-3
+    atoms = [dict(x=0.0, y=0.0, shape=1, vy=-0.05), dict(x=d, y=0.0, shape=1, vy=0.05, w=1.0),
+             dict(x=0.0, y=-0.0405, shape=2, theta=0.2)]
+    lmp = build(plugin, tmp_path, atoms, pair=f"kn {KN} kt {KT} mu {MU} damp_normal 0.25",
+                integrate="damp_local 0.3")
+    lmp.command("run 10")
+    lmp.command(f"write_restart {tmp_path / 'r.bin'}")
+    hist0 = per_atom(lmp, "d2_bsem_history")
+    assert np.any(hist0[:, 3] != 0.0)
+    lmp.command("run 10")
+    x_ref, f_ref = per_atom(lmp, "x"), per_atom(lmp, "f")
+    lmp.close()
+
+    lmp = new_lammps(plugin)
+    lmp.command("newton off")
+    lmp.command(f"read_restart {tmp_path / 'r.bin'}")
+    lmp.command(f"fix shp all bsem/shape {tmp_path / 'shapes.txt'} density {RHO}")
+    # no pair_style: it comes from the restart file
+    assert lmp.extract_global("dt") == 1e-6
+    lmp.command("comm_modify vel yes")
+    lmp.command("fix int all bsem/nve2d damp_local 0.3")
+    lmp.command("run 0")
+    assert np.array_equal(per_atom(lmp, "d2_bsem_history")[:, :10], hist0[:, :10])
+    lmp.command("run 10")
+    assert np.array_equal(per_atom(lmp, "x"), x_ref)
+    assert np.array_equal(per_atom(lmp, "f"), f_ref)
+    lmp.close()
