@@ -619,3 +619,52 @@ def test_restart_continues_exactly(plugin, tmp_path):
     assert np.array_equal(per_atom(lmp, "x"), x_ref)
     assert np.array_equal(per_atom(lmp, "f"), f_ref)
     lmp.close()
+
+
+# ------------------------------------------------------------------------------------------
+# against the independent reference DEM (pybsem.dem, contract v1 rules)
+# ------------------------------------------------------------------------------------------
+
+
+def test_packing_matches_reference_dem(plugin, tmp_path):
+    dem = pytest.importorskip("pybsem.dem")
+    from pybsem import shapes as ps
+
+    rng = np.random.default_rng(7)
+    shapes = [ps.disk(0.02, name="disk"), ps.regular_polygon(8, 4 * math.pi * 1e-4, 1e-3, name="oct"),
+              ps.make_shape("seg", [[-0.015, 0.0], [0.015, 0.0]], 0.004)]
+    ps.write_shape_file(tmp_path / "mixed.txt", shapes)
+    n, sp = 25, 0.0405
+    pos = np.array([[(k % 5) * sp, (k // 5) * sp] for k in range(n)]) + rng.uniform(-1e-3, 1e-3, (n, 2))
+    shp = rng.integers(0, 3, n)
+    th = rng.uniform(0, 2 * math.pi, n)
+    vel = -2.0 * (pos - pos.mean(axis=0)) + rng.normal(0, 0.02, (n, 2))
+    om = rng.normal(0, 2.0, n)
+    kn, kt, mu, zeta, alpha, dt = 6e8, 1.2e7, 0.5, 0.2, 0.3, 2e-6
+    sc = dem.Scene(shapes, shp, pos, th, velocity=vel, omega=om, kn=kn, kt=kt, mu=mu,
+                   damp_normal=zeta, damp_local=alpha, dt=dt, rules="v1", backend="numpy")
+    atoms = [dict(x=pos[k, 0], y=pos[k, 1], shape=int(shp[k]) + 1, theta=th[k], vx=vel[k, 0],
+                  vy=vel[k, 1], w=om[k]) for k in range(n)]
+    lmp = build(plugin, tmp_path, atoms, pair=f"kn {kn} kt {kt} mu {mu} damp_normal {zeta}",
+                dt=dt, shapes=(tmp_path / "mixed.txt").read_text(),
+                integrate=f"damp_local {alpha}", fix_extra="history_slots 40")
+    lmp.command("neighbor 0.005 bin")
+    lmp.command("neigh_modify delay 0 every 1 check yes")
+    lmp.command("run 0")
+    sc.setup()
+    r = sc.result()
+    assert len(r.contacts) > 10
+    assert _rel(per_atom(lmp, "f")[:, :2], r.force) < 1e-12
+    ncontacts = 0
+    for _ in range(3):
+        sc.step(100)
+        lmp.command("run 100 pre no post no")    # pre no: no re-evaluation at a new setup
+        r = sc.result()
+        ncontacts += len(r.contacts)
+        assert _rel(per_atom(lmp, "x")[:, :2], sc.positions) < 1e-13
+        assert _rel(per_atom(lmp, "d_theta"), sc.theta) < 1e-12
+        if len(r.contacts):
+            assert _rel(per_atom(lmp, "f")[:, :2], r.force) < 1e-10
+            assert _rel(per_atom(lmp, "torque")[:, 2], r.torque) < 1e-10
+    assert ncontacts > 0
+    lmp.close()
