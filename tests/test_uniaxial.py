@@ -1,0 +1,41 @@
+"""inputs/uniaxial.in (the paper's section 4 test) runs to the quasi-static state and writes
+a valid contact dump: octagons, the default (about 1 s on one core)."""
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from pybsem.dump import read_dump
+
+
+@pytest.mark.parametrize("shape", ["octagon", "disk"])
+def test_uniaxial_reaches_quasistatic(lmp, tmp_path, shape):
+    out = tmp_path / "out"
+    r = lmp.run(f"include {REPO / 'inputs' / 'uniaxial.in'}\n", tmp_path,
+                variables={"shape": shape, "out": out, "shapes": REPO / "inputs" / "shapes.txt"},
+                timeout=600).check()
+    assert f"uniaxial.in: contact dump written to {out}/uniaxial_{shape}.dump" in r.output
+    d = read_dump(out / f"uniaxial_{shape}.dump")
+    assert d.quasistatic["flag"] == 1
+    assert d.quasistatic["max_force"] <= 1e-6 * 1e-3 * 6e8
+    assert d.quasistatic["max_velocity"] <= 1e-4 and d.quasistatic["max_omega"] <= 1e-4
+    assert d.material["kn"] == 6e8 and d.material["kt"] == 1.2e7 and d.material["mu"] == 0.5
+    assert d.material["density"] == 2500 and d.material["thickness"] == 1
+    assert sorted(d.walls) == [-5, -3, -2, -1]
+    assert len(d.particles["id"]) == 24
+    idx = {"disk": 1, "dodecagon": 2, "decagon": 3, "octagon": 4}[shape]
+    assert set(d.particles["shape"]) == {idx}
+    C = d.contacts
+    # the bar carries Fy: its rows' forces on the particles sum to -2e5 N
+    bar = C["partner"] == -5
+    assert C["fy"][bar].sum() == pytest.approx(-2e5, rel=1e-5)
+    bottom = C["partner"] == -3
+    assert C["fy"][bottom].sum() == pytest.approx(2e5, rel=0.01)
+    # every particle's force balance (eq. 30) from the dump's own rows
+    fx = np.zeros(24)
+    fy = np.zeros(24)
+    pos = {int(i): k for k, i in enumerate(d.particles["id"])}
+    for i, a, b in zip(C["id"], C["fx"], C["fy"]):
+        fx[pos[int(i)]] += a
+        fy[pos[int(i)]] += b
+    assert np.hypot(fx, fy).max() <= 0.6
