@@ -481,6 +481,17 @@ def test_unknown_keyword_and_bad_value(plugin, tmp_path):
     lmp.close()
 
 
+def test_history_slot_overflow_names_atom_and_count(plugin, tmp_path):
+    d = 2 * R_DISK - 1e-3
+    atoms = [dict(x=0.0, y=0.0, shape=1), dict(x=d, y=0.0, shape=1, vy=0.1),
+             dict(x=-d, y=0.0, shape=1, vy=0.1)]
+    lmp = build(plugin, tmp_path, atoms, fix_extra="history_slots 1")
+    with pytest.raises(Exception, match=r"Atom 1 has more than 1 contacts with tangential "
+                                        r"history: raise history_slots of fix bsem/shape"):
+        lmp.command("run 0")
+    lmp.close()
+
+
 def test_time_step_above_stable_limit(plugin, tmp_path):
     lmp = build(plugin, tmp_path, [dict(x=0.0, y=0.0, shape=1)], dt=1e-4)
     m = RHO * math.pi * R_DISK**2
