@@ -159,3 +159,33 @@ write_contact_dump c.dump
     d = read_dump(tmp_path / "c.dump")
     assert len(d.contacts["id"]) == 0
     assert sorted(d.walls) == [-4, -3, -2, -1]
+
+
+def test_quasistatic_dump_keyword_and_skip(lmp, tmp_path):
+    """fix bsem/quasistatic ... dump FILE writes the dump once, the first time the criteria
+    hold; the scalar works in dump_modify skip and fix halt."""
+    write_shapes(tmp_path)
+    FY = -1000.0
+    script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(0.0, DISK_R, DISK, 0.0)])
+              + physics(kn=KN, zeta=0.5, dt=1e-5, alpha=0.5) + f"""fix w all bsem/wall ylo 0.0
+fix bar all bsem/bar y {2 * DISK_R + 1e-4!r} force {FY!r} mass 1.0 damping 3000
+fix qs all bsem/quasistatic every 50 dump qs.*.dump
+variable qs equal f_qs
+variable notqs equal 1-f_qs
+dump d all custom 50 atoms.*.txt id x y
+dump_modify d skip v_notqs
+fix stop all halt 50 v_qs == 1 error continue
+run 50000
+print "STOP $(step) $(f_qs)"
+run 1000
+""")
+    r = lmp.run(script, tmp_path).check()
+    stop = int([l for l in r.output.splitlines() if l.startswith("STOP")][-1].split()[1])
+    assert 0 < stop < 50000 and stop % 50 == 0
+    files = sorted(tmp_path.glob("qs.*.dump"))
+    assert [f.name for f in files] == [f"qs.{stop}.dump"]     # once, not again in the 2nd run
+    d = read_dump(files[0])
+    assert d.quasistatic["flag"] == 1 and d.timestep == stop
+    # the atom dump wrote only quasi-static steps (the halt step and those of the 2nd run)
+    steps = sorted(int(f.name.split(".")[1]) for f in tmp_path.glob("atoms.*.txt"))
+    assert steps and steps[0] == stop
