@@ -210,7 +210,6 @@ class ShapeOperator:
         self.points.setflags(write=False)
         self.trusted.setflags(write=False)
         self.point_mode = points
-        self._tri = None
 
     def prepare(self):
         """Build the traction-to-stress operator at the fixed points now (the solver caches
@@ -282,6 +281,57 @@ class ShapeOperator:
                                    if cm is None else float(cm)))
         return sigma, imb
 
+    def meta(self) -> "ShapeMeta":
+        """What rank 0 needs to write and draw this shape's particles (picklable)."""
+        return ShapeMeta(self.shape, self.points, self.trusted,
+                         np.asarray(self.solver.element_midpoints, float),
+                         np.asarray(self.solver.element_normals, float),
+                         np.asarray(self.solver.element_lengths, float),
+                         self.scheme, self.point_mode)
+
+    def trusted_outline(self) -> np.ndarray:
+        return _trusted_outline(self.shape, np.asarray(self.solver.element_lengths))
+
+
+def _trusted_outline(shape, element_lengths) -> np.ndarray:
+    """The boundary of the trusted area (closed polygon, local frame): the core polygon,
+    or for a disk the circle of radius R - l/2."""
+    if shape.is_disk:
+        r = shape.sphero_radius - 0.5 * float(np.max(element_lengths))
+        t = np.linspace(0.0, 2.0 * math.pi, 181)
+        return r * np.column_stack([np.cos(t), np.sin(t)])
+    v = shape.vertices
+    return np.vstack([v, v[:1]])
+
+
+class ShapeMeta:
+    """A shape's evaluation points and BEM elements, without the solver (for writing and
+    plotting on rank 0, which may not have built the solver itself)."""
+
+    def __init__(self, shape, points, trusted, element_midpoints, element_normals,
+                 element_lengths, scheme, point_mode):
+        self.shape = shape
+        self.points = points
+        self.trusted = trusted
+        self.element_midpoints = element_midpoints
+        self.element_normals = element_normals
+        self.element_lengths = element_lengths
+        self.n_elements = int(element_lengths.shape[0])
+        self.scheme = scheme
+        self.point_mode = point_mode
+        self._tri = None
+
+    def __getstate__(self):
+        d = dict(self.__dict__)
+        d["_tri"] = None
+        return d
+
+    def __setstate__(self, d):
+        self.__dict__.update(d)
+
+    def trusted_outline(self) -> np.ndarray:
+        return _trusted_outline(self.shape, self.element_lengths)
+
     def triangles(self):
         """Triangles (t, 3) of the grid points with at least one trusted corner (for plots,
         drawn clipped to :meth:`trusted_outline`)."""
@@ -294,16 +344,6 @@ class ShapeOperator:
                 t = Triangulation(self.points[:, 0], self.points[:, 1]).triangles
                 self._tri = t[np.any(self.trusted[t], axis=1)]
         return self._tri
-
-    def trusted_outline(self) -> np.ndarray:
-        """The boundary of the trusted area (closed polygon, local frame): the core polygon,
-        or for a disk the circle of radius R - l/2."""
-        if self.shape.is_disk:
-            r = self.shape.sphero_radius - 0.5 * float(np.mean(self.solver.element_lengths))
-            t = np.linspace(0.0, 2.0 * math.pi, 181)
-            return r * np.column_stack([np.cos(t), np.sin(t)])
-        v = self.shape.vertices
-        return np.vstack([v, v[:1]])
 
 
 def shape_key(shape: Shape):
@@ -449,26 +489,29 @@ def _prepare(args, rank):
     return paths, dumps, tasks, quantities
 
 
-def _build_operators(args, dumps, tasks):
-    """ShapeOperator per distinct shape used by the tasks (same order on every rank)."""
-    ops, skipped_shapes = {}, {}
+def _shape_order(dumps, tasks):
+    """Distinct shapes of the tasks in order of first appearance: {key: shape}, and the
+    unsupported ones {key: reason} (the same on every rank)."""
+    shapes, unsupported = {}, {}
     for k, pid in tasks:
         shape = dumps[k].shape_of(pid)
         key = shape_key(shape)
-        if key in ops or key in skipped_shapes:
+        if key in shapes or key in unsupported:
             continue
-        try:
-            ops[key] = ShapeOperator(
-                shape, shear_modulus=args.shear_modulus, poisson=args.poisson,
-                plane=args.plane, scheme=args.scheme, element_length=args.element_length,
-                disk_elements=args.disk_elements, points=args.points, grid=args.grid,
-                line_angle=args.line_angle, trusted_only=args.trusted_only)
-        except ComputeError as exc:
-            if "not supported" in str(exc):
-                skipped_shapes[key] = str(exc)
-            else:
-                raise
-    return ops, skipped_shapes
+        if shape.n_vertices == 2:
+            unsupported[key] = (f"shape {shape.name!r}: two-vertex shapes (rounded segments) "
+                                "are not supported by the BEM")
+        else:
+            shapes[key] = shape
+    return shapes, unsupported
+
+
+def _build_operator(args, shape):
+    return ShapeOperator(
+        shape, shear_modulus=args.shear_modulus, poisson=args.poisson, plane=args.plane,
+        scheme=args.scheme, element_length=args.element_length,
+        disk_elements=args.disk_elements, points=args.points, grid=args.grid,
+        line_angle=args.line_angle, trusted_only=args.trusted_only)
 
 
 def _compute(tasks, my_tasks, dumps, ops, progress):
@@ -564,9 +607,9 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                 g["vertices"] = op.shape.vertices
                 g["points"] = op.points
                 g["trusted"] = op.trusted
-                g["element_midpoints"] = np.asarray(op.solver.element_midpoints, float)
-                g["element_normals"] = np.asarray(op.solver.element_normals, float)
-                g["element_lengths"] = np.asarray(op.solver.element_lengths, float)
+                g["element_midpoints"] = op.element_midpoints
+                g["element_normals"] = op.element_normals
+                g["element_lengths"] = op.element_lengths
                 g.attrs["name"] = name
                 g.attrs["sphero_radius"] = op.shape.sphero_radius
                 g.attrs["is_disk"] = op.shape.is_disk
@@ -757,16 +800,23 @@ def _plot(args, paths, dumps, tasks, results, ops):
 
 
 def _distribute(tasks, dumps, size):
-    """Task indices per rank: greedy by estimated cost (points x elements), deterministic."""
-    order = list(range(len(tasks)))
-    load = [0.0] * size
-    mine = [[] for _ in range(size)]
-    for i in order:
-        r = min(range(size), key=lambda j: (load[j], j))
-        mine[r].append(i)
-        k, pid = tasks[i]
-        load[r] += 1.0 + 0.01 * dumps[k].particles["ncontacts"][dumps[k].particle_index(pid)]
-    return mine
+    """Task indices per rank, deterministic: the tasks ordered by shape (first appearance),
+    then cut into ``size`` contiguous runs of nearly equal cost, so that each rank builds
+    the stress operators of as few shapes as possible."""
+    if size == 1:
+        return [list(range(len(tasks)))]
+    first = {}
+    keys = []
+    for i, (k, pid) in enumerate(tasks):
+        key = shape_key(dumps[k].shape_of(pid))
+        first.setdefault(key, len(first))
+        keys.append(first[key])
+    order = sorted(range(len(tasks)), key=lambda i: (keys[i], i))
+    cost = np.array([1.0 + 0.01 * float(dumps[tasks[i][0]].particles["ncontacts"][
+        dumps[tasks[i][0]].particle_index(tasks[i][1])]) for i in order])
+    edges = np.searchsorted(np.cumsum(cost), cost.sum() * np.arange(1, size) / size)
+    bounds = [0] + [int(e) for e in edges] + [len(order)]
+    return [sorted(order[bounds[r]:bounds[r + 1]]) for r in range(size)]
 
 
 def run(argv=None) -> int:
@@ -783,24 +833,30 @@ def run(argv=None) -> int:
         paths, dumps, tasks, quantities = _prepare(args, rank)
         if not tasks:
             raise UsageError("no particles to compute")
-        ops, skipped_shapes = _build_operators(args, dumps, tasks)
+        shapes, skipped_shapes = _shape_order(dumps, tasks)
         for msg in skipped_shapes.values():
             _warn(rank, f"{msg}: its particles are skipped")
-        if not ops:
+        if not shapes:
             raise ComputeError("no particle can be computed (every shape is unsupported)")
         mine = _distribute(tasks, dumps, size)[rank]
         my_keys = []
         for i in mine:
             key = shape_key(dumps[tasks[i][0]].shape_of(tasks[i][1]))
-            if key in ops and key not in my_keys:
+            if key in shapes and key not in my_keys:
                 my_keys.append(key)
+        if rank == 0 and not my_keys:
+            # rank 0 always builds one shape: a bad option (e.g. --scheme) fails on it
+            my_keys.append(next(iter(shapes)))
         label = "" if size == 1 else f" (rank 0 of {size})"
         prog = Progress(len(my_keys), label="BEM operators" + label, unit="shapes",
                         enabled=(rank == 0 and not args.quiet), interval=2.0)
+        ops = {}
         for key in my_keys:
+            ops[key] = _build_operator(args, shapes[key])
             ops[key].prepare()
             prog.update()
         prog.close()
+        metas = {key: op.meta() for key, op in ops.items()}
         timing["operators"] = time.perf_counter() - t0
         prog = Progress(len(mine), label="stress" + label,
                         enabled=(rank == 0 and not args.quiet))
@@ -826,14 +882,18 @@ def run(argv=None) -> int:
         return code
 
     if comm is not None:
-        gathered = comm.gather(local, root=0)
+        gathered = comm.gather((local, metas), root=0)
         if rank != 0:
             comm.Barrier()
             ok = comm.bcast(None, root=0)
             return 0 if ok else 1
         local = {}
-        for part in gathered:
+        for part, part_metas in gathered:
             local.update(part)
+            for key, meta in part_metas.items():
+                metas.setdefault(key, meta)
+    # the shapes in their order of first appearance (as a 1-rank run has them)
+    ops = {key: metas[key] for key in shapes if key in metas}
     try:
         results = {}
         worst = None
