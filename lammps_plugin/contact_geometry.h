@@ -60,14 +60,19 @@ inline void closest_feature(const double X[2], const double *xy, int n, CoreFeat
     const double wx = X[0] - ax, wy = X[1] - ay;
     const double cross = abx * wy - aby * wx;
     if (!(cross > 0.0)) all_left = false;
-    const double t = (wx * abx + wy * aby) / (abx * abx + aby * aby);
+    // t = num / den, clamped; the division only for an interior point: with den > 0 and
+    // correctly rounded division, num <= 0 gives t <= 0 and num >= den gives t >= 1, so
+    // the branches are those of the plain t = num / den test
+    const double num = wx * abx + wy * aby, den = abx * abx + aby * aby;
     double yx, yy;
     int vert;
-    if (t <= 0.0) {
+    double t = 0.0;
+    if (num > 0.0 && num < den) t = num / den;
+    if (num <= 0.0 || (num < den && t <= 0.0)) {
       yx = ax;
       yy = ay;
       vert = e;
-    } else if (t >= 1.0) {
+    } else if (num >= den || t >= 1.0) {
       yx = bx;
       yy = by;
       vert = e1;
