@@ -91,7 +91,7 @@ int FixBsemBar::setmask()
 
 void FixBsemBar::init()
 {
-  const std::string who = fmt::format("fix {} bsem/bar", id);
+  who = fmt::format("fix {} bsem/bar", id);
   if (domain->dimension != 2) error->all(FLERR, "{} requires dimension 2", who);
   if (!(atom->omega_flag && atom->torque_flag && atom->rmass_flag))
     error->all(FLERR, "{} requires atom_style sphere (rmass, omega, torque)", who);
@@ -118,7 +118,7 @@ void FixBsemBar::reset_dt()
 void FixBsemBar::setup(int vflag)
 {
   BsemLine line = bsem_make_line(BSEM_BAR, ybar);
-  bsem_check_line_side(lmp, groupbit, line, fmt::format("fix {} bsem/bar", id));
+  bsem_check_line_side(lmp, groupbit, line, who);
   post_force(vflag);
 }
 
@@ -160,8 +160,7 @@ void FixBsemBar::post_force(int /*vflag*/)
       xy.resize(2 * sh.nvertex);
       fshape->global_vertices(i, xy.data());
       n += bsem_line_contacts(lmp, law, hist ? history : nullptr, line, i, xy.data(), sh.nvertex,
-                              sh.sphero_radius, sh.is_disk(), records, fsum, extreme,
-                              "fix bsem/bar");
+                              sh.sphero_radius, sh.is_disk(), records, fsum, extreme, who);
     }
     if (hist) history->end_step(i, -BSEM_BAR);
   }
@@ -178,7 +177,7 @@ void FixBsemBar::post_force(int /*vflag*/)
 
 void FixBsemBar::post_run()
 {
-  bsem_report_extreme(lmp, extreme, fmt::format("fix {} bsem/bar", id));
+  bsem_report_extreme(lmp, extreme, who);
   extreme = BsemExtreme();
 }
 
@@ -229,4 +228,7 @@ void FixBsemBar::restart(char *buf)
   vbar = list[2];
   reaction[0] = list[3];
   reaction[1] = list[4];
+  if (comm->me == 0)
+    utils::logmesg(lmp, "fix {} bsem/bar: the bar restored from the restart file: y = {:.17g}, "
+                        "v = {:.17g} (the y and velocity keywords are ignored)\n", id, ybar, vbar);
 }

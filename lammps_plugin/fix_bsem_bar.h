@@ -18,6 +18,7 @@ FixStyle(bsem/bar,FixBsemBar);
 #include "bsem_line_contact.h"
 #include "contact_record.h"
 
+#include <string>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -61,6 +62,7 @@ class FixBsemBar : public Fix {
   FixBsemShape *fshape;
   ContactHistory *history;
   ContactLaw law;
+  std::string who;    // "fix ID bsem/..." for messages
   std::vector<double> xy;
   double dtf;
 

@@ -81,7 +81,7 @@ int FixBsemWall::setmask()
 
 void FixBsemWall::init()
 {
-  const std::string who = fmt::format("fix {} bsem/wall", id);
+  who = fmt::format("fix {} bsem/wall", id);
   if (domain->dimension != 2) error->all(FLERR, "{} requires dimension 2", who);
   if (!(atom->omega_flag && atom->torque_flag && atom->rmass_flag))
     error->all(FLERR, "{} requires atom_style sphere (rmass, omega, torque)", who);
@@ -97,7 +97,6 @@ void FixBsemWall::init()
 
 void FixBsemWall::setup(int vflag)
 {
-  const std::string who = fmt::format("fix {} bsem/wall", id);
   for (const auto &w : walls) bsem_check_line_side(lmp, groupbit, w, who);
   post_force(vflag);
 }
@@ -106,7 +105,6 @@ void FixBsemWall::setup(int vflag)
 
 void FixBsemWall::post_force(int /*vflag*/)
 {
-  const std::string who = "fix bsem/wall";
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
   const bool hist = law.has_history();
@@ -141,7 +139,7 @@ void FixBsemWall::post_force(int /*vflag*/)
 
 void FixBsemWall::post_run()
 {
-  bsem_report_extreme(lmp, extreme, fmt::format("fix {} bsem/wall", id));
+  bsem_report_extreme(lmp, extreme, who);
   extreme = BsemExtreme();
 }
 

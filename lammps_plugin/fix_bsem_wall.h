@@ -17,6 +17,7 @@ FixStyle(bsem/wall,FixBsemWall);
 #include "bsem_line_contact.h"
 #include "contact_record.h"
 
+#include <string>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -49,6 +50,7 @@ class FixBsemWall : public Fix {
   FixBsemShape *fshape;
   ContactHistory *history;
   ContactLaw law;
+  std::string who;    // "fix ID bsem/..." for messages
   std::vector<double> xy;    // scratch: global core coordinates of one atom
 };
 

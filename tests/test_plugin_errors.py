@@ -35,6 +35,9 @@ CASES = [
     ("wall_two_fixes", base() + physics()
      + "fix a all bsem/wall ylo -0.05\nfix b all bsem/wall ylo -0.06\nrun 0\n",
      "wall ylo is defined by both fix a and fix b"),
+    ("wall_went_through", base([(0.0, 0.0, DISK, 0.0, -1000.0, 0.0, 0.0)]) + physics()
+     + "fix w all bsem/wall xlo -0.02\nrun 100\n",
+     "the centre of particle 1 (-0.02"),
     # fix bsem/bar
     ("bar_missing_mass", base() + physics() + "fix b all bsem/bar y 0.05 force -10\n",
      "Illegal fix bsem/bar command: missing mass"),
@@ -69,6 +72,8 @@ CASES = [
      "got an extra argument b"),
     ("dump_no_run", base() + physics() + "run 0\nfix w all bsem/wall ylo -0.05\nwrite_contact_dump a.dump\n",
      "fix w bsem/wall has no contact records yet (no force evaluation since it was defined): run 0 first"),
+    ("dump_before_run", base() + physics() + "write_contact_dump a.dump\n",
+     "pair bsem has no contact records yet (no force evaluation since it was defined): run 0 first"),
     ("dump_bad_dir", base() + physics() + "run 0\nwrite_contact_dump no/such/dir/a.dump\n",
      "write_contact_dump: cannot open no/such/dir/a.dump.tmp"),
     ("dump_no_shape", header((-0.1, 0.1, -0.1, 0.1)) + "write_contact_dump a.dump\n",
