@@ -34,7 +34,7 @@ class Progress:
         self.done = 0
         self.t0 = time.perf_counter()
         self._last = self.t0  # the first line after one interval: short runs stay quiet
-        self._printed = False
+        self._printed = None  # the count last printed
         self._closed = False
 
     def _line(self) -> str:
@@ -54,7 +54,7 @@ class Progress:
         now = time.perf_counter()
         if now - self._last >= self.interval:
             self._last = now
-            self._printed = True
+            self._printed = self.done
             if self.tty:
                 self.stream.write("\r" + self._line() + "\x1b[K")
             else:
@@ -65,7 +65,7 @@ class Progress:
         if self._closed or not self.enabled:
             return
         self._closed = True
-        if self._printed:
+        if self._printed is not None and (self.tty or self._printed != self.done):
             self.stream.write(("\r" + self._line() + "\x1b[K\n") if self.tty
                               else (self._line() + "\n"))
             self.stream.flush()

@@ -402,3 +402,30 @@ def test_rotation_and_principal_helpers():
         assert np.allclose(pr[0], w[::-1])
         v = np.array([math.cos(ang[0]), math.sin(ang[0])])
         assert np.allclose(T @ v, pr[0, 0] * v)
+
+
+def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
+    need_solver()
+    from pybsem.shapes import Shape
+
+    d = disk_dump(thetas=(0.7,))
+    seg = Shape("seg", [[-0.01, 0.0], [0.01, 0.0]], 0.002)
+    d2 = D.ContactDump(
+        timestep=d.timestep, time=d.time, material=d.material, quasistatic=d.quasistatic,
+        shapes=[d.shapes[0], seg], walls=d.walls,
+        particles=dict(id=[1, 2], shape=[1, 2], x=[d.particles["x"][0], 0.3],
+                       y=[d.particles["y"][0], 0.3], theta=[0.7, 0.0]),
+        contacts=d.contacts)
+    p = tmp_path / "seg.dump"
+    D.write_dump(p, d2)
+    out = tmp_path / "c.h5"
+    r = run_cli(p, "-o", out, "--points", "centre", "-q")
+    assert r.returncode == 0, r.stderr
+    assert "two-vertex" in r.stderr and "skipped" in r.stderr
+    scale = P_LINE / (math.pi * R)
+    with h5py.File(out) as f:
+        assert list(f["dumps/0/ids"][:]) == [1]
+        assert list(f["dumps/0/skipped_ids"][:]) == [2]
+        g = f["dumps/0/particles/1"]
+        assert g["points"].shape == (1, 2)
+        assert g["sigma_global"][0, 1] == pytest.approx(-3 * scale, rel=0.01)
