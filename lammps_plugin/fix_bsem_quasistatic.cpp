@@ -72,7 +72,7 @@ FixBsemQuasistatic::FixBsemQuasistatic(LAMMPS *lmp, int narg, char **arg) :
 
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 9;
+  size_vector = 11;
   global_freq = 1;    // evaluated on demand at any step (cached per step)
   extscalar = 0;
   extvector = 0;
@@ -147,6 +147,8 @@ double FixBsemQuasistatic::compute_vector(int n)
     case 2: return s.max_velocity;
     case 3: return s.max_omega;
     case 4: return s.nfail;
+    case 9: return s.bar_force;
+    case 10: return s.bar_velocity;
     default: return eps[n - 5];
   }
 }
@@ -201,8 +203,8 @@ BsemQuasistaticState FixBsemQuasistatic::evaluate(LAMMPS *lmp, int groupbit, con
       const double fb = std::fabs(bar->applied_force() + bar->reaction_y());
       const double vb = std::fabs(bar->velocity());
       s.bar_ok = (fb <= e[0] && vb <= e[2]) ? 1 : 0;
-      if (fb > s.max_force || std::isnan(fb)) s.max_force = fb;
-      if (vb > s.max_velocity || std::isnan(vb)) s.max_velocity = vb;
+      s.bar_force = fb;
+      s.bar_velocity = vb;
       if (!s.bar_ok) s.nfail += 1.0;
       s.ncount += 1.0;
     }

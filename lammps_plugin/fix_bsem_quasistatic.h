@@ -1,6 +1,7 @@
 /* fix bsem/quasistatic: the quasi-static criteria of paper eqs. 30-31 (contact-model.md 7)
-   as a global scalar (1 when every particle of the group meets all four) and vector
-   (the largest |F|, |tau|, |v|, |omega|, the number of particles failing, the thresholds),
+   as a global scalar (1 when every particle of the group, and the bar, meets all four) and
+   vector (the particles' largest |F|, |tau|, |v|, |omega|, the number of bodies failing, the
+   thresholds, the bar's |FY + R| and |v|),
    with an optional contact dump written the first time the criteria hold. */
 #ifdef FIX_CLASS
 // clang-format off
@@ -21,6 +22,7 @@ struct BsemQuasistaticState {
   double nfail = 0.0;    // particles failing at least one criterion (a double: summed by MPI)
   double ncount = 0.0;   // bodies tested (particles, and the bar)
   int bar_ok = -1;       // the bar: 1 meets the criteria, 0 fails, -1 not tested
+  double bar_force = 0.0, bar_velocity = 0.0;    // the bar's |FY + R| and |v_bar| (if tested)
   int flag = 0;          // 1 when nfail == 0 and there is at least one particle
 };
 

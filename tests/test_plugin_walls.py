@@ -189,3 +189,24 @@ run 1000
     # the atom dump wrote only quasi-static steps (the halt step and those of the 2nd run)
     steps = sorted(int(f.name.split(".")[1]) for f in tmp_path.glob("atoms.*.txt"))
     assert steps and steps[0] == stop
+
+
+def test_untouched_packing_is_not_quasistatic_while_the_bar_is_free(lmp, tmp_path):
+    """At rest with no contact every particle passes eqs. 30-31, but the bar is not in
+    equilibrium (FY unbalanced): the flag is 0; with `bar no` it is 1."""
+    write_shapes(tmp_path)
+    script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(0.0, 0.02, DISK, 0.0)])
+              + physics(kn=KN) + """fix w all bsem/wall ylo 0.0
+fix bar all bsem/bar y 0.04 force -100 mass 1.0
+fix qs all bsem/quasistatic every 10
+fix qn all bsem/quasistatic every 10 bar no
+run 0
+print "QS $(f_qs) $(f_qs[1]) $(f_qs[5]) $(f_qs[10]) $(f_qs[11]) $(f_qn) $(f_qn[10])"
+write_contact_dump c.dump
+""")
+    r = lmp.run(script, tmp_path).check()
+    v = [float(x) for x in [l for l in r.output.splitlines() if l.startswith("QS")][-1].split()[1:]]
+    assert v == [0.0, 0.0, 1.0, 100.0, 0.0, 1.0, 0.0]
+    d = read_dump(tmp_path / "c.dump")
+    assert d.quasistatic == dict(flag=0, max_force=0.0, max_torque=0.0, max_velocity=0.0,
+                                 max_omega=0.0)
