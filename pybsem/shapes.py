@@ -29,6 +29,7 @@ import os
 import re
 import sys
 import tempfile
+import textwrap
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -712,11 +713,12 @@ def _describe(shapes, index0=1) -> str:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m pybsem.shapes",
-        description=(
+        description=textwrap.fill(
             "Write and inspect pybsem shape files (docs/shape-format.md, version 1). "
             "Every generator takes the *spheropolygon* area (core dilated by the "
-            "sphero-radius) and solves for the core size exactly. Lengths in metres."
-        ),
+            "sphero-radius) and solves for the core size exactly. Lengths in metres. "
+            "Vertices are counter-clockwise; on reading they are shifted so that the "
+            "spheropolygon centroid is the origin.", 79),
         epilog=(
             "examples:\n"
             "  python -m pybsem.shapes paper -o inputs/shapes.txt\n"
