@@ -1,0 +1,50 @@
+"""The plugin's contacts (pair, walls, bar) against the independent reference DEM
+(pybsem.dem) at the same state, force by force: a frictionless scene (the dump carries no
+tangential history) with damp_normal 0 (forces depend on positions only)."""
+
+import numpy as np
+import pytest
+
+from bsem_scenes import jammed_scene, write_shapes
+from pybsem.dump import read_dump
+
+dem = pytest.importorskip("pybsem.dem")
+
+
+def test_contacts_match_the_reference_dem(lmp, tmp_path):
+    write_shapes(tmp_path)
+    script = jammed_scene(zeta=0.0, alpha=0.3, twist=0.1).replace("mu 0.5", "mu 0.0") + """run 300
+print "BAR $(f_bar[3]:%.17g)"
+write_contact_dump c.dump
+"""
+    r = lmp.run(script, tmp_path).check()
+    d = read_dump(tmp_path / "c.dump")
+    scene = dem.Scene.from_dump(d, bar=dict(mass=0.5, force=-5000.0, damping=4000),
+                                backend="numpy")
+    res = scene.compute_forces(update_history=False)
+    ref = res.contacts
+    C = d.contacts
+
+    def key(t, i):
+        return (int(t["id"][i]), int(t["partner"][i]), int(t["vertex"][i]), int(t["edge"][i]))
+
+    mine = {key(C, i): i for i in range(len(C["id"]))}
+    theirs = {key(ref, i): i for i in range(len(ref))}
+    assert len(mine) == len(C["id"]) > 150
+    assert set(mine) == set(theirs)
+    assert {k[1] for k in mine if k[1] < 0} == {-1, -2, -3, -5}
+    fscale = np.abs(np.concatenate([C["fx"], C["fy"]])).max()
+    for k, i in mine.items():
+        j = theirs[k]
+        for c in ("fx", "fy"):
+            assert C[c][i] == pytest.approx(ref[c][j], abs=1e-12 * fscale), (k, c)
+        for c in ("px", "py", "delta"):
+            assert C[c][i] == pytest.approx(ref[c][j], rel=1e-12, abs=1e-17), (k, c)
+        assert C["role"][i] == ref["role"][j], k
+    # particle sums and the bar's reaction
+    order = np.argsort(scene.ids)
+    assert np.allclose(d.particles["fx"], res.force[order, 0], rtol=0, atol=1e-12 * fscale)
+    assert np.allclose(d.particles["fy"], res.force[order, 1], rtol=0, atol=1e-12 * fscale)
+    assert np.allclose(d.particles["torque"], res.torque[order], rtol=0, atol=1e-12 * fscale)
+    bar = float([l for l in r.output.splitlines() if l.startswith("BAR")][-1].split()[1])
+    assert bar == pytest.approx(res.bar_reaction, rel=1e-12)
