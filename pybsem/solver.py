@@ -190,8 +190,8 @@ class StressSolver:
         self._reg = regularise.RegularisedSolver(system.A, system.B, system.points,
                                                  b.midpoints, regularisation)
         X = self._reg.traction_to_displacement()          # (2n, 2N), t in Pa -> u in m
-        self._P = regularise.balancing_projection(b.midpoints, b.lengths)
-        self._XP = X @ self._P
+        self._bal = regularise.balancing_factors(b.midpoints, b.lengths)
+        self._XP = regularise.apply_balancing(X, self._bal)
         self._E = regularise.imbalance_operator(b.midpoints, b.lengths)
         self._ops = OrderedDict()
         self._disp_ops = OrderedDict()
@@ -357,7 +357,7 @@ class StressSolver:
                                                  self.shear_modulus, self.scheme,
                                                  self.backend)
             rows = (3 * idx[:, None] + np.arange(3)[None, :]).reshape(-1)
-            K[rows] = Dm @ self._P - Sm @ self._XP
+            K[rows] = regularise.apply_balancing(Dm, self._bal) - Sm @ self._XP
         self._ops[key] = K
         while len(self._ops) > self.cache_size:
             self._ops.popitem(last=False)
@@ -476,7 +476,7 @@ class StressSolver:
                                                          self.nu_kernel, self.shear_modulus,
                                                          self.scheme, self.backend)
                 rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)
-                K[rows] = Gi @ self._P - Hi @ self._XP
+                K[rows] = regularise.apply_balancing(Gi, self._bal) - Hi @ self._XP
             self._disp_ops[key] = K
             while len(self._disp_ops) > self.cache_size:
                 self._disp_ops.popitem(last=False)

@@ -121,19 +121,6 @@ def _g_on_element(L, tau, sp, nu, G):
     return c * ((3 - 4 * nu) * _log_integral(L, sp) * np.eye(2) + L * np.outer(tau, tau))
 
 
-def _scatter(moments, scheme, node_map, n_nodes):
-    """Combine moment integrals (3, rows, 2N) into node-based columns (rows, 2 n_nodes)."""
-    _, C = _SCHEME_SHAPES[scheme]
-    rows = moments.shape[1]
-    N = node_map.shape[0]
-    M = moments.reshape(3, rows, N, 2)
-    out = np.zeros((rows, n_nodes, 2))
-    for a in range(C.shape[0]):
-        contrib = np.tensordot(C[a], M, axes=(0, 0))          # (rows, N, 2)
-        out[:, node_map[:, a], :] += contrib                  # node_map[:, a] is injective
-    return out.reshape(rows, 2 * n_nodes)
-
-
 def _divided_integral(c, xp):
     """int_0^1 phi(xi) / (xi - xp) d xi for phi = c0 + c1 xi + c2 xi^2 with phi(xp) = 0."""
     q1 = c[2]
@@ -164,15 +151,15 @@ def assemble(boundary, nu, G, scheme="quadratic", backend="numba"):
     xi_nodes, C = _SCHEME_SHAPES[scheme]
     pts, node_map = displacement_nodes(b, scheme)
     n = pts.shape[0]
-    U, T, on = kernels.boundary_integrals(pts, b.starts, b.tangents, b.normals,
-                                          b.lengths, nu, G, backend=backend)
+    U, H, on = kernels.boundary_integrals(pts, b.starts, b.tangents, b.normals,
+                                          b.lengths, nu, G, C, node_map, n,
+                                          backend=backend)
     expected = np.zeros((n, N), bool)
     for a in range(node_map.shape[1]):
         expected[node_map[:, a], np.arange(N)] = True
     if not np.array_equal(on, expected):
         raise RuntimeError("a collocation point lies on a non-adjacent element: the "
                            "boundary polygon is degenerate")
-    H = _scatter(T, scheme, node_map, n)
     Hb = H.reshape(n, 2, n, 2)
     k = (1 - 2 * nu) / (4 * math.pi * (1 - nu))
     for e in range(N):
@@ -193,9 +180,9 @@ def assemble(boundary, nu, G, scheme="quadratic", backend="numba"):
     else:
         # rigid translation: every block row sums to zero -> diagonal blocks (free term
         # and the singular own-node parts, corners included)
-        for c in range(n):
-            Hb[c, :, c, :] = 0.0
-            Hb[c, :, c, :] = -Hb[c].sum(axis=1)
+        idx = np.arange(n)
+        Hb[idx, :, idx, :] = 0.0
+        Hb[idx, :, idx, :] = -Hb.sum(axis=2)
     return BemSystem(H, U, pts, node_map, scheme)
 
 
@@ -244,13 +231,13 @@ def interior_operators(boundary, points, nu, G, scheme="quadratic", backend="num
     """
     _check_scheme(scheme)
     b = boundary
-    Dm, S, on = kernels.interior_integrals(points, b.starts, b.tangents, b.normals,
-                                           b.lengths, nu, G, backend=backend)
-    if on.any():
-        raise ValueError("an evaluation point lies on the boundary")
     nodes, node_map = displacement_nodes(b, scheme)
     n = nodes.shape[0]
-    Sm = _scatter(S, scheme, node_map, n)
+    Dm, Sm, on = kernels.interior_integrals(points, b.starts, b.tangents, b.normals,
+                                            b.lengths, nu, G, _SCHEME_SHAPES[scheme][1],
+                                            node_map, n, backend=backend)
+    if on.any():
+        raise ValueError("an evaluation point lies on the boundary")
     # A rigid translation gives no stress, so sigma = int D t - int S (u - u(x_c)) for
     # any boundary point x_c: taking x_c closest to the point (u(x_c) interpolated with
     # the scheme's shape functions) removes the cancellation error of the near-singular
@@ -269,10 +256,11 @@ def displacement_operators(boundary, points, nu, G, scheme="quadratic", backend=
     """
     _check_scheme(scheme)
     b = boundary
-    U, T, on = kernels.boundary_integrals(points, b.starts, b.tangents, b.normals,
-                                          b.lengths, nu, G, backend=backend)
-    if on.any():
-        raise ValueError("an evaluation point lies on the boundary")
     _, node_map = displacement_nodes(b, scheme)
     n = int(node_map.max()) + 1
-    return U, _scatter(T, scheme, node_map, n)
+    U, T, on = kernels.boundary_integrals(points, b.starts, b.tangents, b.normals,
+                                          b.lengths, nu, G, _SCHEME_SHAPES[scheme][1],
+                                          node_map, n, backend=backend)
+    if on.any():
+        raise ValueError("an evaluation point lies on the boundary")
+    return U, T

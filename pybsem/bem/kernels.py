@@ -27,9 +27,11 @@ distance ``D`` from an element of length ``L``,
 - ``D <= 1e-10 L`` (the point lies on the element): the pair is skipped (left zero) and
   reported in the returned mask: these singular terms are the assembler's job.
 
-The densities multiplying t* and S are returned as moments ``xi^k``, k = 0, 1, 2,
-``xi = s / L`` along the element from its start: any shape function up to quadratic is a
-combination of them. u* and D multiply the traction, constant per element.
+u* and D multiply the traction, constant per element (element columns). t* and S
+multiply the displacement, given by shape functions up to quadratic in ``xi = s / L``
+(arc length from the element's start over its length) and summed straight into
+displacement-node columns; by default the "nodes" are the three moments ``1, xi, xi^2``
+of every element.
 
 Two back ends compute the same integrals: ``*_numba`` (compiled loops, used by default)
 and ``*_numpy`` (vectorised numpy over the points, with the kernels written in tensor
@@ -173,7 +175,24 @@ def _quadrature_numpy(points, start, tangent, normal, L):
     return groups, on
 
 
-def boundary_integrals_numpy(points, starts, tangents, normals, lengths, nu, G):
+def _shape_args(N, shape_coeffs, node_map, n_nodes):
+    """Default: the moments xi^0, xi^1, xi^2 of every element as 3 'nodes' per element."""
+    if shape_coeffs is None:
+        shape_coeffs = np.eye(3)
+        e = np.arange(N)
+        node_map = np.column_stack([3 * e, 3 * e + 1, 3 * e + 2])
+        n_nodes = 3 * N
+    C = np.ascontiguousarray(shape_coeffs, float)
+    nm = np.ascontiguousarray(node_map, np.int64)
+    if C.ndim != 2 or C.shape[1] != 3 or nm.shape != (N, C.shape[0]):
+        raise ValueError("shape_coeffs must be (n_local, 3) and node_map (N, n_local)")
+    if n_nodes is None:
+        n_nodes = int(nm.max()) + 1
+    return C, nm, int(n_nodes)
+
+
+def boundary_integrals_numpy(points, starts, tangents, normals, lengths, nu, G,
+                             shape_coeffs=None, node_map=None, n_nodes=None):
     """Integrals of u* and t* over every element, numpy back end.
 
     Parameters
@@ -186,20 +205,30 @@ def boundary_integrals_numpy(points, starts, tangents, normals, lengths, nu, G):
         Element lengths, m.
     nu, G : float
         Poisson's ratio (plane strain value) and shear modulus (Pa).
+    shape_coeffs : (n_local, 3) array_like, optional
+        Shape functions of the displacement on an element, ``phi_a(xi) = C[a, 0] +
+        C[a, 1] xi + C[a, 2] xi^2`` with ``xi = s / L``. Default: the three moments
+        ``1, xi, xi^2`` (identity).
+    node_map : (N, n_local) array_like of int, optional
+        Global displacement node of each element's local node (default ``3e + a``).
+    n_nodes : int, optional
+        Number of displacement nodes (default ``node_map.max() + 1``).
 
     Returns
     -------
     U : (2m, 2N) ndarray
-        ``U[2a+i, 2e+j] = int_e u*_ij(p_a, q) ds`` (m / Pa).
-    T : (3, 2m, 2N) ndarray
-        Moments ``T[k] = int_e t*_ij(p_a, q) xi^k ds``, ``xi = s / L`` (dimensionless).
+        ``U[2a+i, 2e+j] = int_e u*_ij(p_a, q) ds`` (m / Pa), constant traction per element.
+    T : (2m, 2 n_nodes) ndarray
+        ``T[2a+i, 2c+j] = sum over elements e, local nodes b with node_map[e, b] = c of
+        int_e t*_ij(p_a, q) phi_b(q) ds`` (dimensionless).
     on : (m, N) bool ndarray
-        Pairs skipped because the point lies on the element.
+        Pairs skipped (left out of U and T) because the point lies on the element.
     """
     points = np.ascontiguousarray(points, float)
     m, N = points.shape[0], starts.shape[0]
+    C, nm, n = _shape_args(N, shape_coeffs, node_map, n_nodes)
     U = np.zeros((m, 2, N, 2))
-    T = np.zeros((3, m, 2, N, 2))
+    T = np.zeros((m, 2, n, 2))
     on = np.zeros((m, N), bool)
     for e in range(N):
         L = lengths[e]
@@ -211,28 +240,33 @@ def boundary_integrals_numpy(points, starts, tangents, normals, lengths, nu, G):
             t = kelvin_t(r, normals[e], nu)
             xi = s / L
             U[idx, :, e, :] = np.einsum("gq,gqij->gij", w, u)
-            for k in range(3):
-                T[k][idx, :, e, :] = np.einsum("gq,gqij->gij", w * xi ** k, t)
-    return (U.reshape(2 * m, 2 * N), T.reshape(3, 2 * m, 2 * N), on)
+            for a in range(C.shape[0]):
+                phi = C[a, 0] + C[a, 1] * xi + C[a, 2] * xi * xi
+                T[idx, :, nm[e, a], :] += np.einsum("gq,gqij->gij", w * phi, t)
+    return U.reshape(2 * m, 2 * N), T.reshape(2 * m, 2 * n), on
 
 
-def interior_integrals_numpy(points, starts, tangents, normals, lengths, nu, G):
+def interior_integrals_numpy(points, starts, tangents, normals, lengths, nu, G,
+                             shape_coeffs=None, node_map=None, n_nodes=None):
     """Integrals of D and S over every element, numpy back end.
+
+    Arguments as in :func:`boundary_integrals_numpy`.
 
     Returns
     -------
     Dm : (3m, 2N) ndarray
         ``Dm[3a+c, 2e+k] = int_e D_k(ij)(p_a, q) ds`` with ``(ij)`` the c-th of
-        :data:`STRESS_COMPONENTS` (1/m * m = dimensionless per Pa of traction).
-    S : (3, 3m, 2N) ndarray
-        Moments ``S[k] = int_e S_k(ij)(p_a, q) xi^k ds`` (Pa/m).
+        :data:`STRESS_COMPONENTS` (dimensionless), constant traction per element.
+    S : (3m, 2 n_nodes) ndarray
+        ``int_e S_k(ij)(p_a, q) phi_b(q) ds`` summed into the displacement nodes (Pa/m).
     on : (m, N) bool ndarray
         Pairs skipped because the point lies on the element.
     """
     points = np.ascontiguousarray(points, float)
     m, N = points.shape[0], starts.shape[0]
+    C, nm, n = _shape_args(N, shape_coeffs, node_map, n_nodes)
     Dm = np.zeros((m, 3, N, 2))
-    S = np.zeros((3, m, 3, N, 2))
+    S = np.zeros((m, 3, n, 2))
     on = np.zeros((m, N), bool)
     ii = np.array([c[0] for c in STRESS_COMPONENTS])
     jj = np.array([c[1] for c in STRESS_COMPONENTS])
@@ -246,9 +280,10 @@ def interior_integrals_numpy(points, starts, tangents, normals, lengths, nu, G):
             Sk = kernel_S(r, normals[e], nu, G)[..., ii, jj]
             xi = s / L
             Dm[idx, :, e, :] = np.einsum("gq,gqkc->gck", w, Dk)
-            for k in range(3):
-                S[k][idx, :, e, :] = np.einsum("gq,gqkc->gck", w * xi ** k, Sk)
-    return (Dm.reshape(3 * m, 2 * N), S.reshape(3, 3 * m, 2 * N), on)
+            for a in range(C.shape[0]):
+                phi = C[a, 0] + C[a, 1] * xi + C[a, 2] * xi * xi
+                S[idx, :, nm[e, a], :] += np.einsum("gq,gqkc->gck", w * phi, Sk)
+    return Dm.reshape(3 * m, 2 * N), S.reshape(3 * m, 2 * n), on
 
 
 # ---------------------------------------------------------------------------------------
@@ -258,8 +293,9 @@ _njit = numba.njit(cache=True, fastmath=False)
 
 
 @_njit
-def _panel_bem(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row, col):
-    # out: (U, T_0, T_1, T_2) stacked as out[4, 2m, 2N]
+def _panel_bem(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, C, nodes,
+               outc, outn, row, col):
+    # outc: U (2m, 2N) element columns; outn: T (2m, 2n) node columns
     cu = 1.0 / (8.0 * math.pi * G * (1.0 - nu))
     ct = -1.0 / (4.0 * math.pi * (1.0 - nu))
     k1 = 3.0 - 4.0 * nu
@@ -286,16 +322,17 @@ def _panel_bem(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row,
         t01 = f * (drdn * (2.0 * dx * dy) - k2 * (dx * ny - dy * nx))
         t10 = f * (drdn * (2.0 * dx * dy) - k2 * (dy * nx - dx * ny))
         t11 = f * (drdn * (k2 + 2.0 * dy * dy))
-        out[0, row, col] += w * u00
-        out[0, row, col + 1] += w * u01
-        out[0, row + 1, col] += w * u01
-        out[0, row + 1, col + 1] += w * u11
-        for k in range(3):
-            wp = w if k == 0 else (w * x1 if k == 1 else w * x2)
-            out[1 + k, row, col] += wp * t00
-            out[1 + k, row, col + 1] += wp * t01
-            out[1 + k, row + 1, col] += wp * t10
-            out[1 + k, row + 1, col + 1] += wp * t11
+        outc[row, col] += w * u00
+        outc[row, col + 1] += w * u01
+        outc[row + 1, col] += w * u01
+        outc[row + 1, col + 1] += w * u11
+        for la in range(C.shape[0]):
+            wp = w * (C[la, 0] + C[la, 1] * x1 + C[la, 2] * x2)
+            c2 = 2 * nodes[la]
+            outn[row, c2] += wp * t00
+            outn[row, c2 + 1] += wp * t01
+            outn[row + 1, c2] += wp * t10
+            outn[row + 1, c2 + 1] += wp * t11
 
 
 @_njit
@@ -319,12 +356,14 @@ def _ds_term(i, j, k, d0, d1, n0, n1, drdn, nu):
 
 
 @_njit
-def _panel_int(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row, col):
-    # out: (Dm, S_0, S_1, S_2) stacked as out[4, 3m, 2N]
+def _panel_int(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, C, nodes,
+               outc, outn, row, col):
+    # outc: Dm (3m, 2N) element columns; outn: S (3m, 2n) node columns
     cd = 1.0 / (4.0 * math.pi * (1.0 - nu))
     cs = G / (2.0 * math.pi * (1.0 - nu))
     mid = 0.5 * (a + b)
     half = 0.5 * (b - a)
+    nl = C.shape[0]
     for g in range(xg.shape[0]):
         s = mid + half * xg[g]
         w = half * wg[g]
@@ -343,23 +382,26 @@ def _panel_int(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row,
             j = 0 if c == 0 else 1
             for k in range(2):
                 dval, sval = _ds_term(i, j, k, dx, dy, nx, ny, drdn, nu)
-                out[0, row + c, col + k] += fd * dval
-                out[1, row + c, col + k] += fs * sval
-                out[2, row + c, col + k] += fs * x1 * sval
-                out[3, row + c, col + k] += fs * x2 * sval
+                outc[row + c, col + k] += fd * dval
+                for la in range(nl):
+                    phi = C[la, 0] + C[la, 1] * x1 + C[la, 2] * x2
+                    outn[row + c, 2 * nodes[la] + k] += fs * phi * sval
 
 
 @_njit
-def _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row, col):
+def _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, C, nodes,
+           outc, outn, row, col):
     if kind == 0:
-        _panel_bem(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row, col)
+        _panel_bem(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, C, nodes,
+                   outc, outn, row, col)
     else:
-        _panel_int(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, out, row, col)
+        _panel_int(px, py, ax, ay, tx, ty, nx, ny, L, a, b, xg, wg, nu, G, C, nodes,
+                   outc, outn, row, col)
 
 
 @_njit
-def _driver(kind, points, starts, tangents, normals, lengths, nu, G, x6, w6, x8, w8,
-            x10, w10, out, on):
+def _driver(kind, points, starts, tangents, normals, lengths, nu, G, C, node_map,
+            x6, w6, x8, w8, x10, w10, outc, outn, on):
     nrow = 2 if kind == 0 else 3
     m = points.shape[0]
     N = starts.shape[0]
@@ -375,6 +417,7 @@ def _driver(kind, points, starts, tangents, normals, lengths, nu, G, x6, w6, x8,
             nx = normals[e, 0]
             ny = normals[e, 1]
             L = lengths[e]
+            nodes = node_map[e]
             relx = px - ax
             rely = py - ay
             s0 = relx * tx + rely * ty
@@ -387,10 +430,10 @@ def _driver(kind, points, starts, tangents, normals, lengths, nu, G, x6, w6, x8,
                 continue
             if D >= FAR6 * L:
                 _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, 0.0, L, x6, w6, nu, G,
-                       out, row, col)
+                       C, nodes, outc, outn, row, col)
             elif D >= FAR8 * L:
                 _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, 0.0, L, x8, w8, nu, G,
-                       out, row, col)
+                       C, nodes, outc, outn, row, col)
             else:
                 # graded panels right of the closest point c: [c + o_k, c + o_{k+1}]
                 lo = 0.0
@@ -398,7 +441,7 @@ def _driver(kind, points, starts, tangents, normals, lengths, nu, G, x6, w6, x8,
                 while sc + lo < L:
                     b = min(sc + o, L)
                     _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, sc + lo, b, x10, w10,
-                           nu, G, out, row, col)
+                           nu, G, C, nodes, outc, outn, row, col)
                     lo = o
                     o = 2.0 * o
                 # and left of it
@@ -407,51 +450,65 @@ def _driver(kind, points, starts, tangents, normals, lengths, nu, G, x6, w6, x8,
                 while sc - lo > 0.0:
                     b = max(sc - o, 0.0)
                     _panel(kind, px, py, ax, ay, tx, ty, nx, ny, L, b, sc - lo, x10, w10,
-                           nu, G, out, row, col)
+                           nu, G, C, nodes, outc, outn, row, col)
                     lo = o
                     o = 2.0 * o
-
 
 
 _DRIVER_CODE = {"bem": 0, "interior": 1}
 
 
-def _run_numba(kind, points, starts, tangents, normals, lengths, nu, G):
-    code, impl = _DRIVER_CODE[kind], _driver
+def _run_numba(kind, points, starts, tangents, normals, lengths, nu, G, shape_coeffs,
+               node_map, n_nodes):
     points = np.ascontiguousarray(points, float)
     m, N = points.shape[0], starts.shape[0]
+    C, nm, n = _shape_args(N, shape_coeffs, node_map, n_nodes)
     nrow = 2 if kind == "bem" else 3
-    out = np.zeros((4, nrow * m, 2 * N))
+    outc = np.zeros((nrow * m, 2 * N))
+    outn = np.zeros((nrow * m, 2 * n))
     on = np.zeros((m, N), np.bool_)
-    impl(code, points, np.ascontiguousarray(starts, float), np.ascontiguousarray(tangents, float),
-         np.ascontiguousarray(normals, float), np.ascontiguousarray(lengths, float),
-         float(nu), float(G), _X6, _W6, _X8, _W8, _X10, _W10, out, on)
-    return out[0], out[1:], on
+    _driver(_DRIVER_CODE[kind], points, np.ascontiguousarray(starts, float),
+            np.ascontiguousarray(tangents, float), np.ascontiguousarray(normals, float),
+            np.ascontiguousarray(lengths, float), float(nu), float(G), C, nm,
+            _X6, _W6, _X8, _W8, _X10, _W10, outc, outn, on)
+    return outc, outn, on
 
 
-def boundary_integrals_numba(points, starts, tangents, normals, lengths, nu, G):
+def boundary_integrals_numba(points, starts, tangents, normals, lengths, nu, G,
+                             shape_coeffs=None, node_map=None, n_nodes=None):
     """Numba twin of :func:`boundary_integrals_numpy` (same arguments and results)."""
-    return _run_numba("bem", points, starts, tangents, normals, lengths, nu, G)
+    return _run_numba("bem", points, starts, tangents, normals, lengths, nu, G,
+                      shape_coeffs, node_map, n_nodes)
 
 
-def interior_integrals_numba(points, starts, tangents, normals, lengths, nu, G):
+def interior_integrals_numba(points, starts, tangents, normals, lengths, nu, G,
+                             shape_coeffs=None, node_map=None, n_nodes=None):
     """Numba twin of :func:`interior_integrals_numpy` (same arguments and results)."""
-    return _run_numba("interior", points, starts, tangents, normals, lengths, nu, G)
+    return _run_numba("interior", points, starts, tangents, normals, lengths, nu, G,
+                      shape_coeffs, node_map, n_nodes)
 
 
-def boundary_integrals(points, starts, tangents, normals, lengths, nu, G, backend="numba"):
+def boundary_integrals(points, starts, tangents, normals, lengths, nu, G,
+                       shape_coeffs=None, node_map=None, n_nodes=None, backend="numba"):
     """u* and t* element integrals with the chosen back end ("numba" or "numpy")."""
     if backend == "numba":
-        return boundary_integrals_numba(points, starts, tangents, normals, lengths, nu, G)
-    if backend == "numpy":
-        return boundary_integrals_numpy(points, starts, tangents, normals, lengths, nu, G)
-    raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+        f = boundary_integrals_numba
+    elif backend == "numpy":
+        f = boundary_integrals_numpy
+    else:
+        raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+    return f(points, starts, tangents, normals, lengths, nu, G, shape_coeffs, node_map,
+             n_nodes)
 
 
-def interior_integrals(points, starts, tangents, normals, lengths, nu, G, backend="numba"):
+def interior_integrals(points, starts, tangents, normals, lengths, nu, G,
+                       shape_coeffs=None, node_map=None, n_nodes=None, backend="numba"):
     """D and S element integrals with the chosen back end ("numba" or "numpy")."""
     if backend == "numba":
-        return interior_integrals_numba(points, starts, tangents, normals, lengths, nu, G)
-    if backend == "numpy":
-        return interior_integrals_numpy(points, starts, tangents, normals, lengths, nu, G)
-    raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+        f = interior_integrals_numba
+    elif backend == "numpy":
+        f = interior_integrals_numpy
+    else:
+        raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+    return f(points, starts, tangents, normals, lengths, nu, G, shape_coeffs, node_map,
+             n_nodes)

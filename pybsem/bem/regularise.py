@@ -31,7 +31,8 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["rigid_modes", "traction_modes", "imbalance_operator", "net_load",
-           "balancing_projection", "RegularisedSolver", "METHODS"]
+           "balancing_projection", "balancing_factors", "apply_balancing",
+           "RegularisedSolver", "METHODS"]
 
 METHODS = ("bordered", "lutz")
 
@@ -100,6 +101,27 @@ def net_load(traction, midpoints, lengths):
     return v[:2].copy(), float(v[2])
 
 
+def balancing_factors(midpoints, lengths):
+    """Low-rank factors of :func:`balancing_projection`: ``P = I - D W``.
+
+    Returns
+    -------
+    D : (2N, 3) ndarray
+        Correction traction modes (:func:`traction_modes`).
+    W : (3, 2N) ndarray
+        ``(E D)^{-1} E``: the mode amplitudes that carry the imbalance of ``T``.
+    """
+    E = imbalance_operator(midpoints, lengths)
+    D = traction_modes(midpoints)
+    return D, np.linalg.solve(E @ D, E)
+
+
+def apply_balancing(X, factors):
+    """``X @ P`` for a matrix ``X`` (k, 2N) without forming ``P``."""
+    D, W = factors
+    return X - (X @ D) @ W
+
+
 def balancing_projection(midpoints, lengths):
     """Projection ``P`` (2N, 2N) onto self-equilibrated element tractions.
 
@@ -108,9 +130,8 @@ def balancing_projection(midpoints, lengths):
     of least ``sum_e l_e |t_e|^2`` carrying the net force and moment of ``T``. ``E P = 0``
     and ``P T = T`` for a balanced ``T``.
     """
-    E = imbalance_operator(midpoints, lengths)
-    D = traction_modes(midpoints)
-    return np.eye(E.shape[1]) - D @ np.linalg.solve(E @ D, E)
+    D, W = balancing_factors(midpoints, lengths)
+    return np.eye(D.shape[0]) - D @ W
 
 
 class RegularisedSolver:
