@@ -78,6 +78,7 @@ FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
   }
 
   comm_forward = 1;
+  restart_global = 1;    // history_slots and the shape count, checked against the restart
   id_props = std::string(id) + "_PROPS";
   id_hist = std::string(id) + "_HIST";
 }
@@ -108,15 +109,48 @@ void FixBsemShape::post_constructor()
   find_indices();
 }
 
+/* global restart state: a version, history_slots, the number of shapes */
+void FixBsemShape::write_restart(FILE *fp)
+{
+  if (comm->me == 0) {
+    const double list[3] = {1.0, (double) nslots, (double) shapes.size()};
+    const int size = 3 * sizeof(double);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), 3, fp);
+  }
+}
+
+void FixBsemShape::restart(char *buf)
+{
+  const auto *list = (const double *) buf;
+  const int stored_slots = (int) list[1], stored_shapes = (int) list[2];
+  if (stored_slots != nslots)
+    error->all(FLERR,
+               "Fix bsem/shape {}: history_slots {} differs from the restart file's {} (the "
+               "per-atom history array keeps its width): use history_slots {}",
+               id, nslots, stored_slots, stored_slots);
+  if (stored_shapes != (int) shapes.size() && comm->me == 0)
+    error->warning(FLERR,
+                   "Fix bsem/shape {}: {} has {} shapes, the restarted run had {}: the "
+                   "particles' i_shape refer to the new file",
+                   id, path, shapes.size(), stored_shapes);
+}
+
 void FixBsemShape::find_indices()
 {
-  int flag, cols;
-  ishape = atom->find_custom(SHAPE_NAME, flag, cols);
+  int flag, cols, ghost;
+  ishape = atom->find_custom_ghost(SHAPE_NAME, flag, cols, ghost);
   if (ishape < 0 || flag != 0 || cols != 0)
     error->all(FLERR, "Fix bsem/shape: i_shape must be an integer per-atom vector");
-  itheta = atom->find_custom(THETA_NAME, flag, cols);
+  if (!ghost)
+    error->all(FLERR, "Fix bsem/shape: i_shape must be communicated to ghost atoms (fix "
+                      "property/atom ... ghost yes)");
+  itheta = atom->find_custom_ghost(THETA_NAME, flag, cols, ghost);
   if (itheta < 0 || flag != 1 || cols != 0)
     error->all(FLERR, "Fix bsem/shape: d_theta must be a floating-point per-atom vector");
+  if (!ghost)
+    error->all(FLERR, "Fix bsem/shape: d_theta must be communicated to ghost atoms (fix "
+                      "property/atom ... ghost yes)");
   ihist = atom->find_custom(HIST_NAME, flag, cols);
   if (ihist < 0 || flag != 1 || cols != nslots * ContactHistory::NVALUE)
     error->all(FLERR,

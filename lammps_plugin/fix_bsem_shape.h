@@ -36,6 +36,8 @@ class FixBsemShape : public Fix {
   void setup_pre_force(int) override;
   void pre_force(int) override;
   void post_run() override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
 

@@ -631,6 +631,15 @@ def test_restart_continues_exactly(plugin, tmp_path):
     assert np.array_equal(per_atom(lmp, "f"), f_ref)
     lmp.close()
 
+    # the history array keeps its width: another history_slots is refused
+    lmp = new_lammps(plugin)
+    lmp.command("newton off")
+    lmp.command(f"read_restart {tmp_path / 'r.bin'}")
+    with pytest.raises(Exception, match=r"history_slots 30 differs from the restart file's 24"):
+        lmp.command(f"fix shp all bsem/shape {tmp_path / 'shapes.txt'} density {RHO} "
+                    "history_slots 30")
+    lmp.close()
+
 
 # ------------------------------------------------------------------------------------------
 # against the independent reference DEM (pybsem.dem, contract v1 rules)
