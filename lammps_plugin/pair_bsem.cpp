@@ -137,6 +137,9 @@ void PairBsem::init_style()
                       "each rank computes its local atoms' contacts with ghosts itself");
   if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
     error->all(FLERR, "pair_style bsem requires atom_style sphere");
+  if (!atom->tag_enable)
+    error->all(FLERR, "pair_style bsem requires atom IDs (the contact order and the history "
+                      "use them): do not use atom_modify id no");
   if (comm->ghost_velocity == 0)
     error->all(FLERR, "pair_style bsem requires ghost velocities: use comm_modify vel yes");
 
