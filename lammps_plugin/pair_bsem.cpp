@@ -294,10 +294,11 @@ void PairBsem::compute(int eflag, int vflag)
         const double vrel[2] = {(v[A][0] + (-omega[A][2] * r1[1])) - (v[B][0] + (-omega[B][2] * r2[1])),
                                 (v[A][1] + omega[A][2] * r1[0]) - (v[B][1] + omega[B][2] * r2[0])};
         double F[2];
+        double xi = 0.0;
         if (hist) {
           // both atoms hold the same (code, dir, xi); use the local one(s)
           double *xiA = Alocal ? history->find_or_add(A, (double) tag[B], c.code, c.dir) : nullptr;
-          double xi = xiA ? *xiA : 0.0;
+          xi = xiA ? *xiA : 0.0;
           double *xiB = nullptr;
           if (Blocal) {
             xiB = history->find_or_add(B, (double) tag[A], c.code, c.dir);
@@ -318,6 +319,13 @@ void PairBsem::compute(int eflag, int vflag)
           f[B][0] -= F[0];
           f[B][1] -= F[1];
           torque[B][2] += r2[0] * (-F[1]) - r2[1] * (-F[0]);
+        }
+        if (evflag) {
+          // elastic energy of the two springs; virial (s_A - s_B) F_A; halves for a ghost
+          double e = 0.0;
+          if (eflag) e = 0.5 * claw.kn * c.delta * c.delta + (hist ? 0.5 * claw.kt * xi * xi : 0.0);
+          ev_tally_xyz(A, B, nlocal, 0, e, 0.0, F[0], F[1], 0.0, x[A][0] - x[B][0],
+                       x[A][1] - x[B][1], 0.0);
         }
         if (c.delta > amin && Plocal) {
           n_extreme++;

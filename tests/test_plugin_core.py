@@ -463,6 +463,34 @@ def test_nve2d_velocity_verlet_and_local_damping(plugin, tmp_path):
         lmp.close()
 
 
+def test_elastic_energy_and_conservation_in_a_collision(plugin, tmp_path):
+    # head-on collision of two disks, no damping: the spring energy is E_pair and the
+    # total energy (kinetic + E_pair) is conserved by velocity-Verlet up to O(dt^2)
+    v0, dt = 0.5, 1e-6
+    lmp = build(plugin, tmp_path, [dict(x=0.0, y=0.0, shape=1, vx=v0),
+                                   dict(x=2 * R_DISK + 1e-5, y=0.0, shape=1, vx=-v0)],
+                pair=f"kn {KN} kt {KT} mu {MU}", dt=dt, integrate=True)
+    lmp.command("thermo_style custom step pe")
+    m = RHO * math.pi * R_DISK**2
+    ke0 = m * v0 * v0
+    emax, etot = 0.0, []
+    for _ in range(40):
+        lmp.command("run 10 post no")
+        pe = lmp.get_thermo("pe")
+        ke = float(np.sum(0.5 * per_atom(lmp, "rmass") * np.sum(per_atom(lmp, "v") ** 2, axis=1)))
+        emax = max(emax, pe)
+        etot.append(pe + ke)
+        x = per_atom(lmp, "x")
+        delta = 2 * R_DISK - (x[1, 0] - x[0, 0])
+        if delta > 0:
+            assert pe == pytest.approx(0.5 * KN * delta * delta, rel=1e-9)
+    assert emax > 0.5 * ke0    # the spring took most of the energy at some point
+    assert np.allclose(etot, ke0, rtol=1e-4)    # (omega dt)^2 / 8 = 5e-5 here
+    v = per_atom(lmp, "v")
+    assert v[0, 0] == pytest.approx(-v0, rel=1e-4) and v[1, 0] == pytest.approx(v0, rel=1e-4)
+    lmp.close()
+
+
 # ------------------------------------------------------------------------------------------
 # error cases
 # ------------------------------------------------------------------------------------------
