@@ -116,7 +116,7 @@ OCT_HALF_WIDTH = 0.0095 * math.cos(math.pi / 8) + A    # flat to flat / 2 at the
 
 
 def jammed_scene(nx=10, ny=6, overlap=2e-5, seed=3, zeta=0.2, alpha=0.5, fy=-5000.0, dt=1e-5,
-                 twist=0.05):
+                 twist=0.05, bar_damping=4000.0):
     """A jammed checkerboard of disks and octagons (flat faces along x and y, orientations
     pi/8 + up to +-twist) with every neighbour pair, wall and the bar overlapping by about
     `overlap`, at rest: loading is smooth, not collisional (so not chaotic). The input text
@@ -142,7 +142,7 @@ def jammed_scene(nx=10, ny=6, overlap=2e-5, seed=3, zeta=0.2, alpha=0.5, fy=-500
             + particles(parts)
             + physics(kn=1e7, kt=2e6, mu=0.5, zeta=zeta, dt=dt, alpha=alpha)
             + f"""fix box all bsem/wall xlo {overlap!r} xhi {width!r} ylo {overlap!r}
-fix bar all bsem/bar y {height!r} force {fy!r} mass 0.5 damping 4000
+fix bar all bsem/bar y {height!r} force {fy!r} mass 0.5 damping {bar_damping!r}
 thermo_style custom step ke f_bar[1] f_bar[3] f_box[6]
 thermo 500
 """)
