@@ -113,3 +113,15 @@ def test_star_is_the_step(lmp, tmp_path):
     r = lmp.run(base() + physics() + "run 7\nwrite_contact_dump c.*.dump\n", tmp_path).check()
     assert (tmp_path / "c.7.dump").is_file()
     assert "wrote contact dump c.7.dump (1 particles, 0 contacts)" in r.output
+
+
+def test_overlap_beyond_the_sphero_radius_warns(lmp, tmp_path):
+    """A square pressed 1.5 a into a wall (its core went past the line, its centre did not):
+    a warning at the end of the run with the count and the largest delta/a."""
+    write_shapes(tmp_path)
+    from bsem_scenes import A, SQUARE_H
+    y = SQUARE_H + A - 1.5 * A
+    r = lmp.run(base([(0.0, y, SQUARE, 0.0)]) + physics()
+                + "fix w all bsem/wall ylo 0.0\nrun 0\n", tmp_path).check()
+    assert "WARNING: fix w bsem/wall: 2 wall contact evaluations this run had an overlap beyond " \
+           "the sphero-radius (largest delta/a = 1.5)" in r.output
