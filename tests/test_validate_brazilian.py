@@ -28,7 +28,8 @@ def test_brazilian_quick_command_writes_csv(tmp_path):
     path = tmp_path / "figures" / "validation_brazilian.csv"
     rows = list(csv.DictReader(path.open()))
     methods = {(r["method"], r["scheme"]) for r in rows}
-    assert ("BEM", "constant") in methods and ("BEM", "default") in methods
+    assert ("BEM", "constant") in methods
+    assert any(m == "BEM" and "(default)" in s for m, s in methods)
     assert any(m == "FEM" for m, _ in methods)
     for r in rows:
         for k in ("t_setup", "t_load", "err_centre", "err_diameter"):

@@ -5,6 +5,7 @@ Sub-commands::
     brazilian [--case brazilian|flamant|patch] [--elements 16,32,...] [--fem-sizes 0.04,...]
               [--schemes constant,default] [--out docs] [--quick]
     stability [--part bem] [--out docs] [--quick]
+    report [--out docs]                 # rewrite docs/validation.md's tables from the CSVs
     all [--out docs] [--quick]          # every case above, then docs/validation.md tables
 
 Outputs go to ``OUT/figures/validation_*.csv`` and ``validation_*.png``; ``all`` also
@@ -66,6 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--part", choices=["bem"], default="bem")
     s.add_argument("--out", default="docs")
     s.add_argument("--quick", action="store_true")
+
+    r = sub.add_parser("report", help="rewrite the measured tables of OUT/validation.md "
+                       "from the CSVs in OUT/figures (no measurement)")
+    r.add_argument("--out", default="docs")
 
     a = sub.add_parser("all", help="every measurement, then the tables of OUT/validation.md")
     a.add_argument("--out", default="docs")
@@ -140,6 +145,12 @@ def run_all(out="docs", quick=False, stability=True, log=print):
         from . import stability_bem
 
         stability_bem.run(out=out, quick=quick, log=log)
+    write_report(out, log)
+
+
+def write_report(out="docs", log=print):
+    import os
+
     path = os.path.join(out, "validation.md")
     block = measured_block(out)
     if os.path.exists(path):
@@ -180,6 +191,9 @@ def main(argv=None) -> int:
         return 0
     if args.cmd == "all":
         run_all(out=args.out, quick=args.quick, stability=not args.skip_stability)
+        return 0
+    if args.cmd == "report":
+        write_report(args.out)
         return 0
     return 2
 

@@ -19,7 +19,10 @@ BEM ``t_points``: the traction-to-stress operator at the evaluation points (cach
 set, built by the first ``stress()`` call). Per load case, ``t_load`` (BEM: a ``stress()``
 call with a new traction at the same points; FEM: load vector, solve, locating the points
 and the stress there). ``t_total = t_setup + t_points + t_load`` is one shape, one load,
-41 points: what figure 9(a) plots.
+41 points: what figure 9(a) plots. ``load1``: the machine's 1-minute load average when the case started.
+``cpu_total``: the process CPU time of the same work
+(all threads), less sensitive than wall time to other jobs on a shared machine. Each
+time is the minimum over 3 repeats for the smaller cases.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ DEFAULT_FEM_SIZES = [0.04, 0.02, 0.01, 0.007, 0.005, 0.0035, 0.0025, 0.00175]
 QUICK_FEM_SIZES = [0.04, 0.02]
 
 FIELDS = ["method", "scheme", "load", "n_elements", "dof", "t_mesh", "t_setup", "t_points",
-          "t_load", "t_total", "err_centre", "err_diameter", "sigma_xx_centre", "note"]
+          "t_load", "t_total", "cpu_total", "load1", "err_centre", "err_diameter", "sigma_xx_centre", "note"]
 
 
 def diameter_points(n: int = 41) -> tuple[np.ndarray, int]:
@@ -94,6 +97,7 @@ def make_disk(n: int, arc_nodes: bool = True):
 def _bem_once(n, kw, arc_nodes, pts, n_repeat=3):
     import pybsem
 
+    c0 = time.process_time()
     t0 = time.perf_counter()
     disk = make_disk(n, arc_nodes)
     solver = pybsem.StressSolver(disk, shear_modulus=G, poisson=NU, **kw)
@@ -101,6 +105,7 @@ def _bem_once(n, kw, arc_nodes, pts, n_repeat=3):
     t = brazilian_traction(solver)
     sig = np.asarray(solver.stress(pts, traction=t))
     t2 = time.perf_counter()
+    cpu = time.process_time() - c0
     # per load case: new tractions (scaled) at the same points
     loads = []
     for k in range(n_repeat):
@@ -111,7 +116,7 @@ def _bem_once(n, kw, arc_nodes, pts, n_repeat=3):
     t_load = float(np.median(loads))
     t_setup = t1 - t0                       # assembly, factorisation, traction->displacement
     t_points = max((t2 - t1) - t_load, 0.0)  # the stress operator at these points (cached)
-    return solver, sig, t_setup, t_points, t_load
+    return solver, sig, t_setup, t_points, t_load, cpu
 
 
 _WARM = set()
@@ -124,29 +129,32 @@ def bem_case(n: int, scheme: str | None, arc_nodes: bool = True, repeats: int | 
     counted).
     """
     pts, ic = diameter_points()
+    load1 = os.getloadavg()[0]
     kw = {} if scheme in (None, "default") else {"scheme": scheme}
     if scheme not in _WARM:
         _bem_once(16, kw, arc_nodes, pts)
         _WARM.add(scheme)
     if repeats is None:
-        repeats = 3 if n <= 448 else 1
+        repeats = 7 if n <= 224 else (3 if n <= 448 else 1)
     best = None
     for _ in range(repeats):
-        solver, sig, ts, tp, tl = _bem_once(n, kw, arc_nodes, pts)
+        solver, sig, ts, tp, tl, cpu = _bem_once(n, kw, arc_nodes, pts)
         if best is None:
-            best = [ts, tp, tl]
+            best = [ts, tp, tl, cpu]
         else:
-            best = [min(a, b) for a, b in zip(best, (ts, tp, tl))]
-    t_setup, t_points, t_load = best
+            best = [min(a, b) for a, b in zip(best, (ts, tp, tl, cpu))]
+    t_setup, t_points, t_load, cpu = best
     e0, ed = errors(sig, pts, ic)
     nodes_ok = arc_nodes and _has_arc_nodes(solver)
     ndof = 2 * len(getattr(solver, "displacement_nodes", solver.element_lengths))
     return {
-        "method": "BEM", "scheme": scheme or "default",
+        "method": "BEM",
+        "scheme": (f"{solver.scheme} (default)" if scheme in (None, "default")
+                   else str(scheme)),
         "load": "arc-nodes" if nodes_ok else "midpoint-selected",
         "n_elements": len(solver.element_lengths), "dof": ndof,
         "t_mesh": 0.0, "t_setup": t_setup, "t_points": t_points, "t_load": t_load,
-        "t_total": t_setup + t_points + t_load,
+        "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "load1": load1,
         "err_centre": e0, "err_diameter": ed, "sigma_xx_centre": float(sig[ic, 0]),
         "note": f"scheme={getattr(solver, 'scheme', scheme)}",
     }
@@ -175,24 +183,27 @@ def fem_case(h: float, solver: str = "auto", repeats: int | None = None) -> dict
     from .fem import BrazilianFEM
 
     pts, ic = diameter_points()
+    load1 = os.getloadavg()[0]
     if not _FEM_WARM:
         BrazilianFEM(0.05, R=R, alpha=ALPHA, solver="splu").run(P, pts)
         _FEM_WARM.append(True)
     if repeats is None:
-        repeats = 3 if h >= 0.005 else 1
+        repeats = 7 if h >= 0.01 else (3 if h >= 0.005 else 1)
     best = None
     for _ in range(repeats):
         f = BrazilianFEM(h, R=R, alpha=ALPHA, shear_modulus=G, poisson=NU, solver=solver)
         sig, t_points, t_load = f.run(P, pts)
-        cur = (f.timings["mesh"], f.timings["setup"], t_points, t_load)
+        cur = (f.timings["mesh"], f.timings["setup"], t_points, t_load,
+               f.timings["setup_cpu"] + f.timings["run_cpu"])
         best = cur if best is None else tuple(min(a, b) for a, b in zip(best, cur))
-    t_mesh, t_setup, t_points, t_load = best
+    t_mesh, t_setup, t_points, t_load, cpu = best
     e0, ed = errors(sig, pts, ic)
     return {
         "method": "FEM", "scheme": f"P2-{f.method}", "load": "arc-nodes",
         "n_elements": f.n_elements, "dof": f.ndof, "t_mesh": t_mesh,
         "t_setup": t_setup, "t_points": t_points, "t_load": t_load,
-        "t_total": t_setup + t_points + t_load, "err_centre": e0, "err_diameter": ed,
+        "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "load1": load1,
+        "err_centre": e0, "err_diameter": ed,
         "sigma_xx_centre": float(sig[ic, 0]), "note": f"h={h:g} m, reaction={f.reaction:.1e} N/m",
     }
 
@@ -233,18 +244,33 @@ def time_at_error(rows, err_key, time_key, levels):
     return out
 
 
-def speed_ratios(rows, err_key="err_centre", time_key="t_total", levels=None):
-    """FEM time / BEM time at equal error, for each BEM scheme. Returns {scheme: [(lev, ratio)]}"""
+def time_at_error_fit(rows, err_key, time_key, levels):
+    """Run time at each error level from the log-log regression line of time against error
+    (the paper's first-order fit), only inside the measured error range (else NaN)."""
+    e = np.array([r[err_key] for r in rows])
+    t = np.array([r[time_key] for r in rows])
+    a, b = loglog_fit(e, t)
+    return [10 ** (a + b * math.log10(lev)) if e.min() <= lev <= e.max() else float("nan")
+            for lev in levels]
+
+
+def speed_ratios(rows, err_key="err_centre", time_key="t_total", levels=None, mode="envelope"):
+    """FEM time / BEM time at equal error, for each BEM scheme. Returns {scheme: [(lev, ratio)]}
+
+    ``mode="envelope"``: interpolation on the running-minimum envelope
+    (:func:`time_at_error`); ``mode="fit"``: the log-log regression lines.
+    """
+    tae = time_at_error if mode == "envelope" else time_at_error_fit
     fem = [r for r in rows if r["method"] == "FEM"]
     if levels is None:
         levels = [3e-2, 1e-2, 3e-3, 1e-3, 3e-4]
     out = {}
     if not fem:
         return out
-    tf = time_at_error(fem, err_key, time_key, levels)
+    tf = tae(fem, err_key, time_key, levels)
     for key in sorted({(r["scheme"], r["load"]) for r in rows if r["method"] == "BEM"}):
         bem = [r for r in rows if r["method"] == "BEM" and (r["scheme"], r["load"]) == key]
-        tb = time_at_error(bem, err_key, time_key, levels)
+        tb = tae(bem, err_key, time_key, levels)
         out[f"{key[0]} ({key[1]})"] = [(lev, f / b) for lev, f, b in zip(levels, tf, tb)
                                        if math.isfinite(f) and math.isfinite(b)]
     return out
@@ -285,7 +311,7 @@ def plot(rows, path_prefix):
     colours = ["tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple"]
     paths = []
     for err_key, label in [("err_centre", "centre"), ("err_diameter", "diameter")]:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
+        fig, axes = plt.subplots(1, 2, figsize=(11, 5.0))
         for i, (key, rs) in enumerate(sorted(groups.items())):
             c, m = styles.get(key, (colours[i % len(colours)], "o"))
             rs = sorted(rs, key=lambda r: r["dof"])
@@ -305,9 +331,10 @@ def plot(rows, path_prefix):
             ax.set_ylabel(f"relative error ({label})")
             ax.set_title(t)
             ax.grid(True, which="both", alpha=0.3)
-        axes[1].legend(fontsize=7, loc="best")
+        handles, labels = axes[1].get_legend_handles_labels()
+        fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=5)
         fig.suptitle(f"Brazilian disk, R = 0.1 m, alpha = 7.5 deg: {label} error vs Hondros")
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.12, 1, 1))
         path = f"{path_prefix}_{label}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
@@ -341,13 +368,19 @@ def machine_info() -> dict:
 
 def summary_lines(rows) -> list[str]:
     lines = []
-    for err_key in ("err_centre", "err_diameter"):
-        for scheme, pairs in speed_ratios(rows, err_key).items():
+    for err_key, time_key, mode in (("err_centre", "t_total", "envelope"),
+                                    ("err_centre", "cpu_total", "envelope"),
+                                    ("err_centre", "cpu_total", "fit"),
+                                    ("err_diameter", "t_total", "envelope"),
+                                    ("err_diameter", "cpu_total", "fit")):
+        for scheme, pairs in speed_ratios(rows, err_key, time_key, mode=mode).items():
             if not pairs:
-                lines.append(f"{err_key}: BEM {scheme}: no overlapping error range with FEM")
+                lines.append(f"{err_key} ({time_key}, {mode}): BEM {scheme}: no overlapping "
+                             "error range with FEM")
                 continue
             txt = ", ".join(f"{r:.2g}x at {lev:.0e}" for lev, r in pairs)
-            lines.append(f"{err_key}: FEM time / BEM {scheme} time at equal error: {txt}")
+            lines.append(f"{err_key} ({time_key}, {mode}): FEM / BEM {scheme} at equal "
+                         f"error: {txt}")
     return lines
 
 

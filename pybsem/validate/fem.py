@@ -12,7 +12,9 @@ Pitfalls handled here (``/work/shared/docs/peers.md``):
 - the ``Y`` switch keeps Steiner points off the boundary, whose points are all on the circle;
 - ``MeshTri2`` has no element finder: points are located on the straight-sided twin mesh,
   then mapped back through the curved (isoparametric) mapping;
-- SuperLU is slow beyond ~50k DOF: ``solver="auto"`` switches to pyamg-preconditioned CG.
+- SuperLU is slow beyond ~50k DOF (peers.md): ``solver="auto"`` switches to
+  pyamg-preconditioned CG beyond 100k DOF, where it was faster here (at 74k DOF SuperLU
+  with the MMD_AT_PLUS_A ordering was still the faster of the two).
 
 Rigid modes are removed by fixing (u_x, u_y) at the centre node and u_x at the top node;
 for a balanced load their reactions vanish (reported as ``reaction``).
@@ -110,8 +112,8 @@ class BrazilianFEM:
     shear_modulus: float = 2e9
     poisson: float = 0.2
     solver: str = "auto"  # "splu", "amg" or "auto" (amg beyond amg_threshold DOF)
-    amg_threshold: int = 50_000
-    cg_rtol: float = 1e-12
+    amg_threshold: int = 100_000
+    cg_rtol: float = 1e-10
     timings: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -121,6 +123,7 @@ class BrazilianFEM:
         t0 = time.perf_counter()
         self.mesh, self.mesh1 = disk_mesh(self.h, self.R, self.alpha)
         t1 = time.perf_counter()
+        c1 = time.process_time()
         G, nu = self.shear_modulus, self.poisson
         lam = 2.0 * G * nu / (1.0 - 2.0 * nu)  # plane strain Lame constants
         self.lam, self.mu = lam, G
@@ -152,7 +155,7 @@ class BrazilianFEM:
         else:
             raise ValueError(f"unknown solver {self.solver!r}")
         t2 = time.perf_counter()
-        self.timings = {"mesh": t1 - t0, "setup": t2 - t1}
+        self.timings = {"mesh": t1 - t0, "setup": t2 - t1, "setup_cpu": time.process_time() - c1}
         self.n_elements = self.mesh.t.shape[1]
 
     def _rigid_modes(self) -> np.ndarray:
@@ -263,6 +266,12 @@ class BrazilianFEM:
         return out
 
     def run(self, p: float, points) -> tuple[np.ndarray, float, float]:
+        c0 = time.process_time()
+        out = self._run(p, points)
+        self.timings["run_cpu"] = time.process_time() - c0
+        return out
+
+    def _run(self, p: float, points) -> tuple[np.ndarray, float, float]:
         """One load case: (stress at points, point-location time, per-load time).
 
         Point location is per point set (cacheable, like the BEM's stress operator); the

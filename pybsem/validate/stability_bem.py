@@ -99,12 +99,18 @@ def _row(case, variant, n, outcome, value=float("nan"), metric="", t=0.0, detail
             "value": value, "metric": metric, "t_s": t, "detail": detail}
 
 
+#: expected patch-test accuracy in the core: the paper's constant scheme is first order
+#: (it cannot represent a linear displacement), the others reproduce a constant stress
+PATCH_TOL = {"constant": 3e-2, None: 1e-9, "default": 1e-9, "linear": 1e-9, "quadratic": 1e-9}
+
+
 def _classify(err, tol, warned):
+    """ok / inaccurate (finite, silent, above tol) / warning / NaN."""
     if not math.isfinite(err):
         return "NaN"
     if warned:
         return "warning"
-    return "ok" if err <= tol else "wrong"
+    return "ok" if err <= tol else "inaccurate"
 
 
 def _capture(fn):
@@ -144,7 +150,8 @@ def case_aspect(scheme=None, quick=False):
                 rows.append(_row("aspect", v, 0, "error", detail=exc))
                 continue
             shape, s, err = res
-            rows.append(_row("aspect", v, len(s.element_lengths), _classify(err, 1e-6, w),
+            rows.append(_row("aspect", v, len(s.element_lengths),
+                             _classify(err, PATCH_TOL[scheme], w),
                              err, "patch max rel err (core)", dt, "; ".join(w)))
     return rows
 
@@ -179,10 +186,27 @@ def case_sphero(scheme=None, quick=False, max_elements=None):
             rows.append(_row("sphero", v, n_est, "error", t=dt, detail=exc))
             continue
         s, t1, err = res
-        rows.append(_row("sphero", v, len(s.element_lengths), _classify(err, 1e-6, w), err,
+        rows.append(_row("sphero", v, len(s.element_lengths),
+                         _classify(err, PATCH_TOL[scheme], w), err,
                          "patch max rel err (core)", dt,
                          f"set-up {t1 - t0:.3g} s; " + "; ".join(w)))
     return rows
+
+
+def case_uncapped(scheme=None, quick=False, ratio=1e-4):
+    """The smallest sphero-radius without the cap, under the driver's memory limit."""
+    import pybsem
+
+    core = _ellipse(2.0, n=8, area=math.pi * SIZE ** 2 * 0.8)
+    shape = pybsem.Spheropolygon(core, ratio * SIZE)
+    n = len(shape.boundary().lengths)
+    t0 = time.perf_counter()
+    res, exc, w = _capture(lambda: _solver(shape, scheme))
+    dt = time.perf_counter() - t0
+    v = f"a/size={ratio:g} uncapped {scheme or 'default'}"
+    if exc:
+        return [_row("sphero", v, n, "error", t=dt, detail=exc[:300])]
+    return [_row("sphero", v, n, "ok", t=dt, detail="; ".join(w))]
 
 
 def case_approach(scheme=None, quick=False):
@@ -222,13 +246,13 @@ def case_approach(scheme=None, quick=False):
                 rows.append(_row("approach", v, len(L), "error", detail=exc))
                 continue
             if not np.all(np.isfinite(res)):
-                rows.append(_row("approach", v, len(L), "NaN", detail=str(res)))
+                inside = bool(s.inside(p[None, :])[0])
+                rows.append(_row("approach", v, len(L), "NaN", metric="patch max rel err",
+                                 detail="documented: NaN outside the BEM boundary or on it"
+                                 if not inside else "NaN at an inside point"))
                 continue
             err = float(np.abs(res - np.asarray(SIGMA0)).max() / 1e6)
-            tol = 1e-3 if dl >= 1 else 1e-1
-            out = _classify(err, tol, w)
-            if dl <= 0 and not w:
-                out = "silent" if err > tol else "ok"
+            out = _classify(err, PATCH_TOL[scheme], w)
             rows.append(_row("approach", v, len(L), out, err, "patch max rel err", 0.0,
                              "; ".join(w)))
     return rows
@@ -285,7 +309,7 @@ def case_contact(scheme=None, quick=False):
     # (2) active contact exactly at a core vertex (corner of the square), diagonal force
     # through the opposite vertex
     V = sq
-    for label, p0, p1, roles in (("active on vertex", V[0], V[2], ["active", "active"]),
+    for label, p0, p1, roles in (("active on vertex", V[0], V[2], [("active", 0), ("active", 2)]),
                                  ("passive at vertex", V[0], V[2], ["passive", "passive"])):
         d0 = (p1 - p0) / np.linalg.norm(p1 - p0)
         f = np.array([F * d0, -F * d0])
@@ -330,7 +354,7 @@ def case_few(scheme=None, quick=False):
         if exc:
             rows.append(_row("few", v, n, "error", detail=exc))
         else:
-            rows.append(_row("few", v, n, _classify(err, 1e-6, w), err,
+            rows.append(_row("few", v, n, _classify(err, PATCH_TOL[scheme], w), err,
                              "patch max rel err", 0.0, "; ".join(w)))
     tri = np.array([[0.0, 0.0], [0.02, 0.0], [0.0, 0.02]])
     tri -= tri.mean(0)
@@ -346,7 +370,7 @@ def case_few(scheme=None, quick=False):
         if exc:
             rows.append(_row("few", v, 0, "error", detail=exc))
         else:
-            rows.append(_row("few", v, res[0], _classify(res[1], 1e-6, w), res[1],
+            rows.append(_row("few", v, res[0], _classify(res[1], PATCH_TOL[scheme], w), res[1],
                              "patch max rel err", 0.0, "; ".join(w)))
     return rows
 
@@ -363,27 +387,29 @@ def case_imbalance(scheme=None, quick=False):
     for label, f in (("balanced", [[0, -F], [0, F]]),
                      ("1e-6 force imbalance", [[0, -F], [0, F * (1 + 1e-6)]]),
                      ("1% force imbalance", [[0, -F], [0, F * 1.01]]),
-                     ("moment imbalance", [[1e3, -F], [1e3, F]]),
+                     ("x-force imbalance", [[1e3, -F], [1e3, F]]),
+                     ("moment imbalance", [[1e3, -F], [-1e3, F]]),
                      ("single force", [[0, -F], [0, 0]])):
         f = np.asarray(f, dtype=float)
 
         def go():
-            return np.asarray(s.stress(pts, forces=f, at=at, roles=["disk", "disk"]))
+            return s.stress(pts, forces=f, at=at, roles=["disk", "disk"], return_info=True)
 
         res, exc, w = _capture(go)
-        info = ""
-        for attr in ("last_imbalance", "imbalance", "last_net_load"):
-            if hasattr(s, attr):
-                info = f"{attr}={getattr(s, attr)!r}"
-                break
         v = f"disk 224 {label} {scheme or 'default'}"
         if exc:
             rows.append(_row("imbalance", v, 224, "error", detail=exc))
-        elif not np.all(np.isfinite(res)):
-            rows.append(_row("imbalance", v, 224, "NaN"))
+            continue
+        sig, imb = res
+        sig = np.asarray(sig)
+        info = (f"reported: force {np.round(imb.force, 3).tolist()} N "
+                f"({imb.relative_force:.1e}), moment {imb.moment:.3g} N m "
+                f"({imb.relative_moment:.1e})")
+        if not np.all(np.isfinite(sig)):
+            rows.append(_row("imbalance", v, 224, "NaN", detail=info))
         else:
-            out = "warning" if w else ("reported" if info else "silent")
-            rows.append(_row("imbalance", v, 224, out, float(res[0, 0]),
+            out = "warning" if w else "reported"
+            rows.append(_row("imbalance", v, 224, out, float(sig[0, 0]),
                              "sigma_xx(0) Pa", 0.0, "; ".join(w + [info])))
     return rows
 
@@ -484,7 +510,8 @@ def case_precision(scheme=None, quick=False):
     return rows
 
 
-CASES = {"aspect": case_aspect, "sphero": case_sphero, "approach": case_approach,
+CASES = {"aspect": case_aspect, "sphero": case_sphero, "uncapped": case_uncapped,
+         "approach": case_approach,
          "contact": case_contact, "few": case_few, "imbalance": case_imbalance,
          "cond": case_cond, "precision": case_precision}
 
@@ -532,8 +559,10 @@ def run(out="docs", quick=False, schemes=("constant", "default"), cases=None, lo
             t0 = time.perf_counter()
             rs = run_case(name, scheme, quick, **kw)
             for r in rs:
+                val = r["value"]
+                val = f"{val:.3e}" if isinstance(val, float) else str(val)
                 log(f"{r['case']:>9s} {r['variant']:<48s} n={r['n_elements']:<6} "
-                    f"{r['outcome']:<8s} {r['value']!s:<12.12} {r['detail'][:80]}")
+                    f"{r['outcome']:<10s} {val:<10s} {r['detail'][:90]}")
             log(f"  [{name} {scheme}: {time.perf_counter() - t0:.1f} s]")
             rows.extend(rs)
     path = os.path.join(out, "figures", "validation_stability_bem.csv")
