@@ -69,7 +69,17 @@ double *ContactHistory::find_or_add(int i, double partner, double code, double d
   return s + 3;
 }
 
+void ContactHistory::clear_owner(int i, double owner)
+{
+  compact(i, owner, true);
+}
+
 void ContactHistory::end_step(int i, double owner)
+{
+  compact(i, owner, false);
+}
+
+void ContactHistory::compact(int i, double owner, bool all)
 {
   const double stamp = (double) update->ntimestep;
   double *s = array[i];
@@ -78,7 +88,7 @@ void ContactHistory::end_step(int i, double owner)
     double *src = s + NVALUE * k;
     if (src[0] == 0.0) break;
     const bool mine = (owner > 0.0) ? (src[0] > 0.0) : (src[0] == owner);
-    if (mine && src[4] != stamp) continue;    // not found in this evaluation: forget it
+    if (mine && (all || src[4] != stamp)) continue;    // not found in this evaluation: forget it
     if (keep != k) {
       double *dst = s + NVALUE * keep;
       for (int m = 0; m < NVALUE; m++) dst[m] = src[m];

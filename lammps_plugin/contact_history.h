@@ -58,6 +58,8 @@ class ContactHistory : protected Pointers {
   void begin_step(int /*i*/, double /*owner*/) {}
   // forget atom i's slots of this owner (+1: partners > 0; -w: partner == -w) not seen now
   void end_step(int i, double owner);
+  // forget all of atom i's slots of this owner
+  void clear_owner(int i, double owner);
   // number of used slots of atom i
   int count(int i) const;
   const double *slots(int i) const { return array[i]; }
@@ -65,6 +67,7 @@ class ContactHistory : protected Pointers {
  private:
   FixBsemShape *fix;
   double **array;
+  void compact(int i, double owner, bool all);
   int nslot;
 };
 

@@ -185,6 +185,12 @@ void PairBsem::setup()
 {
   n_extreme = 0;
   worst_ratio = 0.0;
+  // a frictionless law keeps no history: drop particle slots left by an earlier law, so
+  // that a later law with friction does not find them
+  if (!claw.has_history() && history) {
+    history->refresh();
+    for (int i = 0; i < atom->nlocal; i++) history->clear_owner(i, 1.0);
+  }
 }
 
 void PairBsem::report_extremes()
