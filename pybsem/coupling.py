@@ -136,42 +136,48 @@ def parse_roles(roles, k, vertices=None, edges=None):
 
 
 def _split(u, n_el, tol):
-    """Elements (list) and weights for a position u (in element lengths) on an edge."""
-    j = int(np.rint(u))
-    if 1 <= j <= n_el - 1 and abs(u - j) <= tol:
-        return (j - 1, j), (0.5, 0.5)
-    return (min(max(int(np.floor(u)), 0), n_el - 1),), (1.0,)
+    """Element (relative index) and split partner for positions u in element lengths.
+
+    Returns ``(k, k2)``: ``k2 = -1`` unless u lies on an interior node of the edge
+    (within tol), where the force splits equally between elements ``k`` and ``k2``.
+    """
+    j = np.rint(u)
+    on = (j >= 1) & (j <= n_el - 1) & (np.abs(u - j) <= tol)
+    k = np.clip(np.floor(u), 0, n_el - 1).astype(np.int64)
+    k = np.where(on, j - 1, k).astype(np.int64)
+    k2 = np.where(on, j, -1).astype(np.int64)
+    return k, k2
 
 
 def _edge_elements(boundary, e, p, tol):
+    """Closest element(s) of dilated edges ``e`` (q,) to points ``p`` (q, 2)."""
     vs, ve = boundary.edge_starts[e], boundary.edge_ends[e]
     d = ve - vs
-    L = float(np.hypot(*d))
-    off = int(boundary.edge_offsets[e])
-    n_el = int(boundary.edge_offsets[e + 1]) - off
-    u = float(np.dot(p - vs, d)) / L / (L / n_el)
-    loc, w = _split(u, n_el, tol)
-    return [off + i for i in loc], w
+    L = np.hypot(d[:, 0], d[:, 1])
+    off = boundary.edge_offsets[e]
+    n_el = boundary.edge_offsets[e + 1] - off
+    u = ((p - vs) * d).sum(1) / L / (L / n_el)
+    k, k2 = _split(u, n_el, tol)
+    return off + k, np.where(k2 >= 0, off + k2, -1)
 
 
 def _disk_elements(boundary, p, tol):
+    """Element(s) of a disk's boundary containing the polar angles of points p (q, 2)."""
     ang = boundary.shape.node_angles
     N = ang.size
-    r = float(np.hypot(*p))
-    if r == 0.0:
+    if np.any(np.hypot(p[:, 0], p[:, 1]) == 0.0):
         raise ValueError("a contact point at the disk centre has no polar angle")
     two_pi = 2 * np.pi
-    phi = ang[0] + np.mod(np.arctan2(p[1], p[0]) - ang[0], two_pi)
-    k = int(np.searchsorted(ang, phi, side="right") - 1)
-    k = min(max(k, 0), N - 1)
+    phi = ang[0] + np.mod(np.arctan2(p[:, 1], p[:, 0]) - ang[0], two_pi)
+    k = np.clip(np.searchsorted(ang, phi, side="right") - 1, 0, N - 1)
     lo = ang[k]
-    hi = ang[k + 1] if k + 1 < N else ang[0] + two_pi
+    hi = np.where(k + 1 < N, ang[np.minimum(k + 1, N - 1)], ang[0] + two_pi)
     span = hi - lo
-    if phi - lo <= tol * span:
-        return [(k - 1) % N, k], (0.5, 0.5)
-    if hi - phi <= tol * span:
-        return [k, (k + 1) % N], (0.5, 0.5)
-    return [k], (1.0,)
+    at_lo = phi - lo <= tol * span
+    at_hi = ~at_lo & (hi - phi <= tol * span)
+    k1 = np.where(at_lo, (k - 1) % N, k)
+    k2 = np.where(at_lo, k, np.where(at_hi, (k + 1) % N, -1))
+    return k1, k2
 
 
 def _boundary_of(target):
@@ -214,51 +220,64 @@ def assign_contacts(target, forces, at, roles, vertices=None, edges=None, node_t
     k = f.shape[0]
     kind, vertex, edge = parse_roles(roles, k, vertices, edges)
     shape = b.shape
-    is_disk = isinstance(shape, Disk)
-    els, frc, con = [], [], []
-    if not is_disk:
+    idx = np.arange(k)
+    # parts: (contact, element, split partner or -1, force)
+    parts = []
+    if isinstance(shape, Disk):
+        bad = np.nonzero(kind != DISK)[0]
+        if bad.size:
+            raise ValueError(f"contact {bad[0]}: a disk's contacts have role 'disk'")
+        if k:
+            k1, k2 = _disk_elements(b, p, node_tol)
+            parts.append((idx, k1, k2, f))
+    else:
         nv = shape.n_vertices
-        missing = np.nonzero((kind == PASSIVE) & (edge < 0))[0]
-        if missing.size:
-            edge[missing] = shape.closest_edge(p[missing])
-    for i in range(k):
-        if is_disk:
-            if kind[i] != DISK:
-                raise ValueError(f"contact {i}: a disk's contacts have role 'disk'")
-            idx, w = _disk_elements(b, p[i], node_tol)
-            parts = [(idx, w, f[i])]
-        elif kind[i] == DISK:
-            raise ValueError(f"contact {i}: role 'disk' on a polygon (use 'active' or "
+        bad = np.nonzero(kind == DISK)[0]
+        if bad.size:
+            raise ValueError(f"contact {bad[0]}: role 'disk' on a polygon (use 'active' or "
                              "'passive')")
-        elif kind[i] == PASSIVE:
-            e = int(edge[i])
-            if not 0 <= e < nv:
-                raise ValueError(f"contact {i}: edge {e} out of range 0..{nv - 1}")
-            idx, w = _edge_elements(b, e, p[i], node_tol)
-            parts = [(idx, w, f[i])]
-        else:
-            v = int(vertex[i])
-            if not 0 <= v < nv:
-                raise ValueError(f"contact {i}: vertex {v} out of range 0..{nv - 1}")
+        pas = np.nonzero(kind == PASSIVE)[0]
+        act = np.nonzero(kind == ACTIVE)[0]
+        if pas.size:
+            e = edge[pas].copy()
+            miss = e < 0
+            if miss.any():
+                e[miss] = shape.closest_edge(p[pas[miss]])
+            out = np.nonzero(e >= nv)[0]
+            if out.size:
+                raise ValueError(f"contact {pas[out[0]]}: edge {e[out[0]]} out of range "
+                                 f"0..{nv - 1}")
+            k1, k2 = _edge_elements(b, e, p[pas], node_tol)
+            parts.append((pas, k1, k2, f[pas]))
+        if act.size:
+            v = vertex[act]
+            out = np.nonzero(v >= nv)[0]
+            if out.size:
+                raise ValueError(f"contact {act[out[0]]}: vertex {v[out[0]]} out of range "
+                                 f"0..{nv - 1}")
             e1, e2 = (v - 1) % nv, v
             n1 = -shape.edge_normals[e1]
             n2 = -shape.edge_normals[e2]
-            det = n1[0] * n2[1] - n1[1] * n2[0]
-            c1 = (f[i, 0] * n2[1] - f[i, 1] * n2[0]) / det
-            c2 = (n1[0] * f[i, 1] - n1[1] * f[i, 0]) / det
-            parts = []
-            for e, c, nn in ((e1, c1, n1), (e2, c2, n2)):
-                idx, w = _edge_elements(b, e, p[i], node_tol)
-                parts.append((idx, w, c * nn))
-        for idx, w, fv in parts:
-            for j, wj in zip(idx, w):
-                els.append(j)
-                frc.append(wj * fv)
-                con.append(i)
-    if not els:
+            fa = f[act]
+            det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]
+            c1 = (fa[:, 0] * n2[:, 1] - fa[:, 1] * n2[:, 0]) / det
+            c2 = (n1[:, 0] * fa[:, 1] - n1[:, 1] * fa[:, 0]) / det
+            for ee, c, nn in ((e1, c1, n1), (e2, c2, n2)):
+                k1, k2 = _edge_elements(b, ee, p[act], node_tol)
+                parts.append((act, k1, k2, c[:, None] * nn))
+    if not parts:
         return ElementLoads(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64))
-    return ElementLoads(np.asarray(els, np.int64), np.asarray(frc, float),
-                        np.asarray(con, np.int64))
+    con, els, frc = [], [], []
+    for c, k1, k2, fv in parts:
+        split = k2 >= 0
+        w = np.where(split, 0.5, 1.0)[:, None]
+        con += [c, c[split]]
+        els += [k1, k2[split]]
+        frc += [w * fv, 0.5 * fv[split]]
+    con = np.concatenate(con)
+    order = np.argsort(con, kind="stable")
+    return ElementLoads(np.concatenate(els)[order].astype(np.int64),
+                        np.concatenate(frc)[order], con[order].astype(np.int64))
 
 
 def contact_tractions(target, forces, at, roles, vertices=None, edges=None,

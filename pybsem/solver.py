@@ -8,14 +8,19 @@ the columns of the operator belonging to its few loaded elements.
 
 Example
 -------
+An octagon (an edge on top and at the bottom) squeezed by two passive contacts:
+
 >>> import numpy as np, pybsem
->>> oct_ = pybsem.Spheropolygon(0.0195 * np.c_[np.cos(np.arange(8) * np.pi / 4),
-...                                             np.sin(np.arange(8) * np.pi / 4)], 1e-3)
->>> solver = pybsem.StressSolver(oct_)
+>>> ang = np.arange(8) * np.pi / 4 + np.pi / 8
+>>> octagon = pybsem.Spheropolygon(0.0195 * np.c_[np.cos(ang), np.sin(ang)], 1e-3)
+>>> solver = pybsem.StressSolver(octagon)          # G = 2 GPa, nu = 0.2, plane strain
+>>> h = 0.0195 * np.cos(np.pi / 8) + 5e-4           # apothem + a/2: inside the contact layer
+>>> f = np.array([[0.0, -1e4], [0.0, 1e4]])         # forces ON the particle, N
+>>> at = np.array([[0.0, h], [0.0, -h]])            # contact points, local frame, m
 >>> pts = np.array([[0.0, 0.0], [0.005, 0.002]])
->>> f = np.array([[0.0, -1e4], [0.0, 1e4]])            # forces ON the particle, N
->>> at = np.array([[0.0, 0.0188], [0.0, -0.0188]])     # contact points, local frame, m
->>> sigma = solver.stress(pts, forces=f, at=at, roles=["passive", "passive"])
+>>> sigma, info = solver.stress(pts, forces=f, at=at, roles="passive", return_info=True)
+>>> bool(sigma[0, 1] < 0 < sigma[0, 0]), info.relative < 1e-12
+(True, True)
 """
 
 from __future__ import annotations
@@ -349,7 +354,8 @@ class StressSolver:
             self._ops.move_to_end(key)
             return K
         N = self.n_elements
-        K = np.full((3 * p.shape[0], 2 * N), np.nan)
+        # column-major: a particle reads only the columns of its loaded elements
+        K = np.full((3 * p.shape[0], 2 * N), np.nan, order="F")
         ok = np.nonzero(self.inside(p))[0]
         for s in range(0, ok.size, chunk):
             idx = ok[s:s + chunk]
@@ -469,7 +475,7 @@ class StressSolver:
         key = self._key(p)
         K = self._disp_ops.get(key)
         if K is None:
-            K = np.full((2 * p.shape[0], 2 * self.n_elements), np.nan)
+            K = np.full((2 * p.shape[0], 2 * self.n_elements), np.nan, order="F")
             ok = np.nonzero(self.inside(p))[0]
             if ok.size:
                 Gi, Hi = assembly.displacement_operators(self.boundary, p[ok],

@@ -1,23 +1,31 @@
-"""BEM matrices and interior operators for the two displacement schemes.
+"""BEM matrices and interior operators for the three displacement schemes.
 
-Both schemes take the traction as **constant per element** (that is how contact forces
+All schemes take the traction as **constant per element** (that is how contact forces
 arrive, paper 2.3.1); they differ in how the unknown boundary displacement is represented.
 
 ``scheme="constant"`` (the paper, section 2.1.1)
     u constant per element, collocation at element midpoints. Singular diagonal terms in
     closed form: ``H_ll = I / 2`` (the principal value vanishes on a straight element) and
-    ``G_ll = L / (8 pi G (1-nu)) [(3-4nu)(1 - ln(L/2)) I + s s]``.
+    ``G_ll = L / (8 pi G (1-nu)) [(3-4nu)(1 - ln(L/2)) I + s s]``. First order.
 
-``scheme="linear"`` (the default)
+``scheme="linear"``
     u continuous and linear on each element, nodes at the element end points (so at the
-    dilated polygon's corners too), collocation at the nodes. An element integral of t*
-    against the shape function that vanishes at the collocation node is regular and in
-    closed form; the diagonal blocks (free term c_ij included, corners too) come from the
-    rigid translation condition ``sum_k H_jk = 0``. ``int_e u* ds`` with the node at an end
-    of ``e`` is in closed form. Same number of unknowns as the constant scheme.
+    dilated polygon's corners too), collocation at the nodes. Same number of unknowns as
+    the constant scheme. Second order.
 
-Unknown layout: ``U = [u_x0, u_y0, u_x1, ...]`` over collocation points (midpoints or
-nodes); traction layout ``T = [t_x0, t_y0, ...]`` over elements.
+``scheme="quadratic"`` (the default)
+    u continuous and quadratic on each element, nodes at the element end points and
+    midpoints (twice the unknowns), collocation at the nodes. About fourth order on the
+    Brazilian disk (see ``docs/bem.md``).
+
+Singular terms of the continuous schemes: on its own element the t* integrand is
+``k (tau_i n_j - tau_j n_i) / (s - s_p)``, regular against every shape function that
+vanishes at the collocation node (integrated in closed form); the diagonal blocks, free
+term c_ij included (corners too), come from the rigid translation condition
+``sum_k H_jk = 0``. ``int_e u* ds`` with the collocation point on ``e`` is in closed form.
+
+Unknown layout: ``U = [u_x0, u_y0, u_x1, ...]`` over displacement nodes; traction layout
+``T = [t_x0, t_y0, ...]`` over elements.
 """
 
 from __future__ import annotations
