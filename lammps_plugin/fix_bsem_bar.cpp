@@ -119,6 +119,11 @@ void FixBsemBar::setup(int vflag)
 {
   BsemLine line = bsem_make_line(BSEM_BAR, ybar);
   bsem_check_line_side(lmp, groupbit, line, who);
+  // a frictionless law keeps no history: drop bar slots left by an earlier law (as pair bsem)
+  if (!law.has_history()) {
+    history->refresh();
+    for (int i = 0; i < atom->nlocal; i++) history->clear_owner(i, -BSEM_BAR);
+  }
   post_force(vflag);
 }
 

@@ -98,6 +98,12 @@ void FixBsemWall::init()
 void FixBsemWall::setup(int vflag)
 {
   for (const auto &w : walls) bsem_check_line_side(lmp, groupbit, w, who);
+  // a frictionless law keeps no history: drop wall slots left by an earlier law (as pair bsem)
+  if (!law.has_history()) {
+    history->refresh();
+    for (int i = 0; i < atom->nlocal; i++)
+      for (const auto &w : walls) history->clear_owner(i, -w.wall_id);
+  }
   post_force(vflag);
 }
 

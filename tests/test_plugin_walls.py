@@ -210,3 +210,29 @@ write_contact_dump c.dump
     d = read_dump(tmp_path / "c.dump")
     assert d.quasistatic == dict(flag=0, max_force=0.0, max_torque=0.0, max_velocity=0.0,
                                  max_omega=0.0)
+
+
+def test_frictionless_run_drops_wall_history(lmp, tmp_path):
+    """A frictional run leaves tangential springs on the wall contacts; a run with mu = 0
+    forgets them, so a later frictional run starts them from zero."""
+    write_shapes(tmp_path)
+    delta = 2.5e-5
+    script = (header((-0.05, 0.05, -0.05, 0.05))
+              + particles([(0.0, DISK_R - delta, DISK, 0.0, 0.01, 0.0, 0.0)])
+              + physics(kn=KN) + """fix w all bsem/wall ylo 0.0
+run 100
+print "T1 $(f_w[1]:%.17g)"
+pair_style bsem kn 1e7 kt 2e6 mu 0.0
+pair_coeff * *
+run 0
+print "T2 $(f_w[1]:%.17g)"
+pair_style bsem kn 1e7 kt 2e6 mu 0.5
+pair_coeff * *
+run 0
+print "T3 $(f_w[1]:%.17g)"
+""")
+    r = lmp.run(script, tmp_path).check()
+    val = {l.split()[0]: float(l.split()[1]) for l in r.output.splitlines()
+           if l[:2] in ("T1", "T2", "T3") and len(l.split()) == 2}
+    assert abs(val["T1"]) > 1.0            # the sliding disk loaded its tangential spring
+    assert val["T2"] == 0.0 and val["T3"] == 0.0
