@@ -128,8 +128,9 @@ struct PairContact {
 /* A vertex strictly inside (or exactly on) the other core: the error state of
    contact-model.md 6. */
 struct PairContactError {
-  int dir;       // as in PairContact
-  int vertex;    // the offending vertex of the first particle
+  int dir;        // as in PairContact
+  int vertex;     // the offending vertex of the first particle
+  bool inside;    // strictly inside (true) or exactly on the core boundary (false)
 };
 
 /* Every contact between P and Q (both directions, corner rule), in the canonical order:
@@ -173,6 +174,7 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
       if (f.inside || f.d == 0.0) {
         err.dir = dir;
         err.vertex = v;
+        err.inside = f.inside;
         return false;
       }
       if (!(a1 + a2 - f.d > 0.0)) continue;

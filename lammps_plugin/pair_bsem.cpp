@@ -384,9 +384,9 @@ void PairBsem::compute(int eflag, int vflag)
                                        vrc[Q], aQ, on_contact, err)) {
         const int A = err.dir ? Q : P, B = err.dir ? P : Q;
         error->one(FLERR,
-                   "vertex {} of particle {} inside the core of particle {}: time step too "
+                   "vertex {} of particle {} {} the core of particle {}: time step too "
                    "large or kn too small",
-                   err.vertex, tag[A], tag[B]);
+                   err.vertex, tag[A], err.inside ? "inside" : "on", tag[B]);
       }
     }
   }
