@@ -76,8 +76,8 @@ int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHis
   const double dcentre = N[0] * s[0] + N[1] * s[1] - line.offset;
   if (!(dcentre > 0.0))
     lmp->error->one(FLERR,
-                    "{}: the centre of particle {} ({:.17g}, {:.17g}) is on the wrong side of "
-                    "{} at {} = {:.17g} at step {}: it went through (time step too "
+                    "{}: the centre of particle {} ({}, {}) is on the wrong side of "
+                    "{} at {} = {} at step {}: it went through (time step too "
                     "large or kn too small) or started there",
                     who, atom->tag[i], s[0], s[1], line_label(line), line_axis(line),
                     line.position, lmp->update->ntimestep);
@@ -149,8 +149,8 @@ void LAMMPS_NS::bsem_check_line_side(LAMMPS *lmp, int groupbit, const BsemLine &
   MPI_Bcast(bad, 3, MPI_DOUBLE, out.rank, lmp->world);
   const char *side = (line.N[0] + line.N[1] > 0.0) ? ">" : "<";
   lmp->error->all(FLERR,
-                  "{}: particle {} at ({:.17g}, {:.17g}) is on the wrong side of {} at "
-                  "{} = {:.17g}: its centre must have {} {} {:.17g}",
+                  "{}: particle {} at ({}, {}) is on the wrong side of {} at "
+                  "{} = {}: its centre must have {} {} {}",
                   who, (long long) bad[0], bad[1], bad[2], line_label(line),
                   line_axis(line), line.position, line_axis(line), side, line.position);
 }
