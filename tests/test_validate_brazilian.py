@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_brazilian_quick_command_writes_csv(tmp_path):
     cp = subprocess.run(
         [sys.executable, "-m", "pybsem.validate", "brazilian", "--quick", "--elements", "32,64",
+         "--schemes", "constant,default", "--no-uniform",
          "--fem-sizes", "0.04", "--fem-solver", "splu", "--out", str(tmp_path)],
         capture_output=True, text=True, cwd=ROOT, timeout=120,
         env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
@@ -46,7 +47,7 @@ def test_help():
 
 @pytest.mark.parametrize("scheme", ["constant", "default"])
 def test_bem_brazilian_converges_towards_hondros(scheme):
-    e = [bz.bem_case(n, scheme)["err_centre"] for n in (56, 224)]
+    e = [bz.bem_case(n, scheme, repeats=1)["err_centre"] for n in (56, 224)]
     assert e[1] < e[0]
     assert e[1] < (1e-2 if scheme == "constant" else 2e-3)
 
