@@ -121,16 +121,21 @@ void FixBsemWall::post_force(int /*vflag*/)
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const BsemShape &sh = fshape->shape(fshape->shape_of(i));
-    xy.resize(2 * sh.nvertex);
-    fshape->global_vertices(i, xy.data());
+    bool have_xy = false;    // the core vertices, computed only for a particle near a wall
     for (size_t k = 0; k < walls.size(); k++) {
       const BsemLine &w = walls[k];
       // quick reject: no point of the particle within reach of the line
       const double dc = w.N[0] * atom->x[i][0] + w.N[1] * atom->x[i][1] - w.offset;
       double fsum[2] = {0.0, 0.0};
-      if (dc < sh.bounding_radius || !(dc > 0.0))
+      if (dc < sh.bounding_radius || !(dc > 0.0)) {
+        if (!have_xy) {
+          xy.resize(2 * sh.nvertex);
+          fshape->global_vertices(i, xy.data());
+          have_xy = true;
+        }
         bsem_line_contacts(lmp, law, hist ? history : nullptr, w, i, xy.data(), sh.nvertex,
                            sh.sphero_radius, sh.is_disk(), records, fsum, extreme, who);
+      }
       if (hist) history->end_step(i, -w.wall_id);
       // the force on the wall is minus the force on the particle
       fwall_local[2 * k] -= fsum[0];
