@@ -102,7 +102,7 @@ class Boundary:
         regions; inside it is exact (minus the distance to the closest element line).
         """
         p = _as_points(points)
-        h = ((p[:, None, :] - self.starts[None, :, :]) * self.normals[None, :, :]).sum(-1)
+        h = p @ self.normals.T - (self.starts * self.normals).sum(1)[None, :]
         return h.max(axis=1)
 
     def contains(self, points, margin=0.0):
