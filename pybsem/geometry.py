@@ -31,6 +31,8 @@ __all__ = ["Boundary", "Spheropolygon", "Disk", "make_shape"]
 
 def _as_points(points, name="points"):
     p = np.ascontiguousarray(np.asarray(points, dtype=float))
+    if p.size == 0:
+        return np.zeros((0, 2))
     if p.ndim == 1 and p.shape[0] == 2:
         p = p.reshape(1, 2)
     if p.ndim != 2 or p.shape[1] != 2:
