@@ -17,14 +17,16 @@
 using namespace LAMMPS_NS;
 using namespace FixConst;
 
-static constexpr int RESTART_VERSION = 1;
-static constexpr int RESTART_N = 5;    // version, ybar, vbar, reaction x, reaction y
+static constexpr int RESTART_VERSION = 2;
+// version, ybar, vbar, reaction x, reaction y, damping force, damping force known (0/1)
+static constexpr int RESTART_N = 7;
 
 /* ---------------------------------------------------------------------- */
 
 FixBsemBar::FixBsemBar(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), ybar(0.0), vbar(0.0), fapplied(0.0), mass(0.0), damping(0.0),
-    ncontact(0), rec_step(-1), fshape(nullptr), history(nullptr), dtf(0.0)
+    ncontact(0), rec_step(-1), fshape(nullptr), history(nullptr), dtf(0.0), fdamp(0.0),
+    have_fdamp(false)
 {
   reaction[0] = reaction[1] = 0.0;
   bool has_y = false, has_force = false, has_mass = false;
@@ -175,6 +177,10 @@ void FixBsemBar::post_force(int /*vflag*/)
   reaction[0] = all[0];
   reaction[1] = all[1];
   ncontact = (int) all[2];
+  if (!lmp->update->setupflag || !have_fdamp) {
+    fdamp = -damping * vbar;
+    have_fdamp = true;
+  }
   rec_step = update->ntimestep;
 }
 
@@ -215,7 +221,8 @@ double FixBsemBar::compute_vector(int n)
 void FixBsemBar::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  double list[RESTART_N] = {(double) RESTART_VERSION, ybar, vbar, reaction[0], reaction[1]};
+  double list[RESTART_N] = {(double) RESTART_VERSION, ybar, vbar, reaction[0], reaction[1],
+                            fdamp, have_fdamp ? 1.0 : 0.0};
   int size = RESTART_N * sizeof(double);
   fwrite(&size, sizeof(int), 1, fp);
   fwrite(list, sizeof(double), RESTART_N, fp);
@@ -233,6 +240,8 @@ void FixBsemBar::restart(char *buf)
   vbar = list[2];
   reaction[0] = list[3];
   reaction[1] = list[4];
+  fdamp = list[5];
+  have_fdamp = list[6] != 0.0;
   if (comm->me == 0)
     utils::logmesg(lmp, "fix {} bsem/bar: the bar restored from the restart file: y = {:.17g}, "
                         "v = {:.17g} (the y and velocity keywords are ignored)\n", id, ybar, vbar);

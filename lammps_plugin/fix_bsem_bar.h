@@ -66,7 +66,12 @@ class FixBsemBar : public Fix {
   std::vector<double> xy;
   double dtf;
 
-  double total_force() const { return fapplied + reaction[1] - damping * vbar; }
+  // the bar's viscous force -C v_bar, taken at the force evaluation (half-step velocity) and
+  // used for the two half kicks around it, as a force in atom->f would be; kept (not
+  // recomputed) at the setup of a run when known, so runs and restarts continue exactly
+  double fdamp;
+  bool have_fdamp;
+  double total_force() const { return fapplied + reaction[1] + fdamp; }
 };
 
 }    // namespace LAMMPS_NS

@@ -51,16 +51,13 @@ write_contact_dump c.dump
 
 
 def test_trajectory_matches_the_reference_dem(lmp, tmp_path):
-    """1000 steps of the jammed scene with friction, normal and local damping, walls and a
-    (undamped) bar, in LAMMPS and in pybsem.dem from the same start: the same contacts and
-    forces to round-off (the tangential history of pair, walls and bar included).
-
-    The bar has no viscous damping here: the plugin applies -C v_bar with the velocity of
-    each half kick (as the particles' damping, contact-model.md 5), pybsem.dem with the
-    half-step velocity of the force evaluation; the two differ by O(dt) per step."""
+    """1000 steps of the jammed scene with friction, normal and local damping, walls and the
+    damped bar, in LAMMPS and in pybsem.dem from the same start: the same contacts and forces
+    to round-off (the tangential history of pair, walls and bar included; the bar's viscous
+    force taken at the force evaluation in both)."""
     write_shapes(tmp_path)
     n = 1000
-    script = jammed_scene(zeta=0.2, alpha=0.3, twist=0.1, bar_damping=0.0) + f"""run 0
+    script = jammed_scene(zeta=0.2, alpha=0.3, twist=0.1, bar_damping=4000.0) + f"""run 0
 write_contact_dump c0.dump
 run {n}
 print "BAR $(f_bar[1]:%.17g) $(f_bar[2]:%.17g) $(f_bar[3]:%.17g)"
@@ -69,7 +66,7 @@ write_contact_dump c1.dump
     r = lmp.run(script, tmp_path).check()
     d0 = read_dump(tmp_path / "c0.dump")
     d1 = read_dump(tmp_path / "c1.dump")
-    scene = dem.Scene.from_dump(d0, bar=dict(mass=0.5, force=-5000.0, damping=0.0),
+    scene = dem.Scene.from_dump(d0, bar=dict(mass=0.5, force=-5000.0, damping=4000.0),
                                 damp_local=0.3, damp_normal=0.2, dt=1e-5, backend="numba")
     scene.setup()
     scene.step(n)
