@@ -112,3 +112,25 @@ def test_disk_rolling_over_a_corner_matches_the_exact_overlap():
         assert r.raw_int.shape[0] == 1
         Fs.append(r.force[0].copy())
     assert np.abs(np.diff(np.array(Fs), axis=0)).max() < 2 * KN * 1e-6
+
+
+def corner_collision_energy_error(rules, dt):
+    # the diamond's vertex hits the big square's top face just before its corner and
+    # slides past the corner while in contact (frictionless, undamped)
+    sc = Scene([BIG, DIAMOND], [0, 1], [[0, 0], [0.01997, 0.02 + 2 * A_S + 0.01 + 1e-5]], 0.0,
+               velocity=[[0, 0], [0.5, -0.3]], mu=0.0, rules=rules, dt=dt)
+    E0 = sc.energy()
+    dev = 0.0
+    for _ in range(int(round(6e-4 / dt))):
+        sc.step(1)
+        dev = max(dev, abs(sc.energy() - E0))
+    return dev / E0
+
+
+def test_corner_collision_energy_continuous_vs_v1():
+    e1 = corner_collision_energy_error("continuous", 1e-6)
+    e2 = corner_collision_energy_error("continuous", 5e-7)
+    assert e1 < 2e-4 and e2 < e1 / 3
+    # v1 drops a whole contact when the pair becomes mutual vertex-vertex: ~9 % of the
+    # energy is lost, whatever dt
+    assert corner_collision_energy_error("v1", 1e-6) > 0.05

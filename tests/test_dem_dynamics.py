@@ -21,10 +21,12 @@ def D(f, v, alpha):
     return f - alpha * abs(f) * (0.0 if v == 0 else math.copysign(1.0, v))
 
 
+@pytest.mark.parametrize("gamma", [0.0, 40.0])
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
-def test_one_step_by_hand(backend):
+def test_one_step_by_hand(backend, gamma):
     """A disk between the floor and the bar, every term on: local damping, normal dashpot,
-    friction, bar damping. One step computed here from contract sections 3-5."""
+    friction, bar damping (and the proposed viscous damping gamma). One step computed here
+    from contract sections 3-5."""
     R, dt = 0.02, 1e-5
     alpha, zeta, cb, M, Fy = 0.3, 0.2, 1e3, 5.0, -2e5
     s0 = np.array([0.1, R - 1e-4])
@@ -33,7 +35,7 @@ def test_one_step_by_hand(backend):
     yb0, vb0 = s0[1] + R - 2e-4, -0.01
     sc = Scene([disk(R)], [0], [s0], [0.4], velocity=[v0], omega=[w0], walls={"ylo": 0.0},
                bar=dict(y=yb0, mass=M, force=Fy, damping=cb, velocity=vb0), damp_local=alpha,
-               damp_normal=zeta, dt=dt, backend=backend)
+               damp_normal=zeta, dt=dt, backend=backend, damp_viscous=gamma)
     m, I = sc.mass[0], sc.inertia[0]
     assert I == pytest.approx(0.5 * m * R * R, rel=1e-12)
     cn = 2 * zeta * math.sqrt(KN * m)
@@ -66,15 +68,15 @@ def test_one_step_by_hand(backend):
     h = dt / 2
     F0, t0, fb0, x1, x2 = forces(s0, v0, w0, yb0, vb0, 0.0, 0.0, update=False)
     assert x1 == 0.0 and x2 == 0.0  # setup does not advance xi
-    vh = v0 + h * np.array([D(F0[0], v0[0], alpha), D(F0[1], v0[1], alpha)]) / m
-    wh = w0 + h * D(t0, w0, alpha) / I
+    vh = v0 + h * (np.array([D(F0[0], v0[0], alpha), D(F0[1], v0[1], alpha)]) - gamma * m * v0) / m
+    wh = w0 + h * (D(t0, w0, alpha) - gamma * I * w0) / I
     s1 = s0 + dt * vh
     th1 = 0.4 + dt * wh
     vbh = vb0 + h * fb0 / M
     yb1 = yb0 + dt * vbh
     F1, t1, fb1, x1, x2 = forces(s1, vh, wh, yb1, vbh, 0.0, 0.0, update=True)
-    v1 = vh + h * np.array([D(F1[0], vh[0], alpha), D(F1[1], vh[1], alpha)]) / m
-    w1 = wh + h * D(t1, wh, alpha) / I
+    v1 = vh + h * (np.array([D(F1[0], vh[0], alpha), D(F1[1], vh[1], alpha)]) - gamma * m * vh) / m
+    w1 = wh + h * (D(t1, wh, alpha) - gamma * I * wh) / I
     vb1 = vbh + h * fb1 / M
 
     sc.step(1)

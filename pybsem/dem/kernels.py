@@ -14,7 +14,7 @@ Data layout (built by :class:`pybsem.dem.scene.Scene`):
 - walls (W): ``w_id`` (1 xlo, 2 xhi, 3 ylo, 4 yhi), ``w_axis`` (0 x, 1 y), ``w_pos``,
   ``w_side`` (+1: particles on the side of larger coordinate);
 - ``bar`` (8,): present, y, v, mass, applied force, damping, total force, reaction;
-- ``params`` (6,): kn, kt, mu, damp_normal, damp_local, dt; ``rules`` 0 = contract v1
+- ``params`` (7,): kn, kt, mu, damp_normal, damp_local, dt, damp_viscous; ``rules`` 0 = contract v1
   literally, 1 = "continuous" (see docs/reference-dem.md); ``update`` 1 to add v_t dt to xi;
 - history: ``h_keys`` (sorted int64), ``h_xi``;
 - contacts: ``ci`` (cap, 6) int64 = first index, second index or -wall id, vertex, kind,
@@ -366,16 +366,22 @@ def evaluate_nb(pos, theta, vel, omega, mass, ids, order, shp, s_off, s_nv, s_ve
 
 
 @njit(cache=True)
-def _half_kick(vel, omega, mass, inertia, force, torque, alpha, hdt):
+def _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt):
+    # D(f, v) = f - alpha |f| sign(v) (Cundall), then - gamma m v (the optional viscous
+    # damping proposed in docs/reference-dem.md; gamma = 0 in contract v1)
     for i in range(vel.shape[0]):
         for d in range(2):
             f = force[i, d]
             if alpha != 0.0:
                 f = f - alpha * abs(f) * _sign(vel[i, d])
+            if gamma != 0.0:
+                f = f - gamma * mass[i] * vel[i, d]
             vel[i, d] += hdt * f / mass[i]
         t = torque[i]
         if alpha != 0.0:
             t = t - alpha * abs(t) * _sign(omega[i])
+        if gamma != 0.0:
+            t = t - gamma * inertia[i] * omega[i]
         omega[i] += hdt * t / inertia[i]
 
 
@@ -388,11 +394,12 @@ def run_steps_nb(nsteps, pos, theta, vel, omega, mass, inertia, ids, order, shp,
     cf, h_keys, h_xi); steps done < nsteps on an error (err)."""
     dt = params[5]
     alpha = params[4]
+    gamma = params[6]
     hdt = 0.5 * dt
     n = pos.shape[0]
     nc = 0
     for s in range(nsteps):
-        _half_kick(vel, omega, mass, inertia, force, torque, alpha, hdt)
+        _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt)
         for i in range(n):
             pos[i, 0] += dt * vel[i, 0]
             pos[i, 1] += dt * vel[i, 1]
@@ -406,7 +413,7 @@ def run_steps_nb(nsteps, pos, theta, vel, omega, mass, inertia, ids, order, shp,
                                                h_keys, h_xi, ci, cf, force, torque, err, stats)
         if err[0] != 0:
             return s, nc, ci, cf, h_keys, h_xi
-        _half_kick(vel, omega, mass, inertia, force, torque, alpha, hdt)
+        _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt)
         if bar[0] != 0.0:
             bar[2] += hdt * bar[6] / bar[3]
     return nsteps, nc, ci, cf, h_keys, h_xi

@@ -120,7 +120,7 @@ def evaluate_np(pos, theta, vel, omega, mass, ids, shp, s_off, s_nv, s_verts, s_
     the bar state array (8,) or None; ``history`` a dict key -> xi (not modified).
 
     Returns (ci, cf, force, torque, reaction, new_history, stats)."""
-    kn, kt, mu, zeta, _alpha, dt = params
+    kn, kt, mu, zeta, _alpha, dt, _gamma = params
     n = pos.shape[0]
     gv = global_vertices_np(pos, theta, shp, s_off, s_nv, s_verts)
     rows = detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules)
@@ -185,6 +185,10 @@ def evaluate_np(pos, theta, vel, omega, mass, ids, shp, s_off, s_nv, s_verts, s_
     return ci, cf, force, torque, reaction, new_history, stats
 
 
-def damped(f, v, alpha):
-    """Cundall's local damping D(f, v) = f - alpha |f| sign(v) (contract section 5)."""
-    return f - alpha * np.abs(f) * np.sign(v)
+def damped(f, v, alpha, gamma=0.0, m=None):
+    """Cundall's local damping D(f, v) = f - alpha |f| sign(v) (contract section 5), then
+    the optional viscous term - gamma m v (docs/reference-dem.md; 0 in contract v1)."""
+    out = f - alpha * np.abs(f) * np.sign(v)
+    if gamma != 0.0:
+        out = out - gamma * m * v
+    return out

@@ -71,7 +71,7 @@ class Scene:
                  kn=6e8, kt=1.2e7, mu=0.5, damp_normal=0.0, damp_local=0.0,
                  density=2500.0, thickness=1.0, walls=None, bar=None, dt=1e-5,
                  backend="numba", shape_base=0, mass=None, inertia=None, rules="continuous",
-                 dt_safety=0.2):
+                 dt_safety=0.2, damp_viscous=0.0):
         self.shapes = [_as_shape(s, k) for k, s in enumerate(shapes)]
         S = len(self.shapes)
         shp = np.asarray(shape_index, dtype=np.int64).reshape(-1) - int(shape_base)
@@ -95,6 +95,7 @@ class Scene:
         # material
         self.kn, self.kt, self.mu = float(kn), float(kt), float(mu)
         self.damp_normal, self.damp_local = float(damp_normal), float(damp_local)
+        self.damp_viscous = float(damp_viscous)
         self.density, self.thickness = float(density), float(thickness)
         self.dt = float(dt)
         if rules not in RULES:
@@ -277,7 +278,8 @@ class Scene:
 
     # ------------------------------------------------------------------ evaluation
     def _params(self):
-        return np.array([self.kn, self.kt, self.mu, self.damp_normal, self.damp_local, self.dt])
+        return np.array([self.kn, self.kt, self.mu, self.damp_normal, self.damp_local, self.dt,
+                         self.damp_viscous])
 
     def _raise(self):
         code, v, i, j = (int(x) for x in self._err)
@@ -422,10 +424,11 @@ class Scene:
     def _np_step(self):
         dt = self.dt
         hdt = 0.5 * dt
-        al = self.damp_local
+        al, ga = self.damp_local, self.damp_viscous
         b = self._bar
-        self._vel += hdt * R.damped(self._force, self._vel, al) / self.mass[:, None]
-        self._omega += hdt * R.damped(self._torque, self._omega, al) / self.inertia
+        m, inert = self.mass[:, None], self.inertia
+        self._vel += hdt * R.damped(self._force, self._vel, al, ga, m) / m
+        self._omega += hdt * R.damped(self._torque, self._omega, al, ga, inert) / inert
         self._pos += dt * self._vel
         self._theta += dt * self._omega
         if b[0]:
@@ -438,8 +441,8 @@ class Scene:
             raise
         finally:
             pass
-        self._vel += hdt * R.damped(self._force, self._vel, al) / self.mass[:, None]
-        self._omega += hdt * R.damped(self._torque, self._omega, al) / self.inertia
+        self._vel += hdt * R.damped(self._force, self._vel, al, ga, m) / m
+        self._omega += hdt * R.damped(self._torque, self._omega, al, ga, inert) / inert
         if b[0]:
             b[2] += hdt * b[6] / b[3]
         self.step_count += 1
@@ -524,6 +527,8 @@ class Scene:
         material = dict(kn=self.kn, kt=self.kt, mu=self.mu, damp_normal=self.damp_normal,
                         damp_local=self.damp_local, density=self.density,
                         thickness=self.thickness)
+        if self.damp_viscous:
+            material["damp_viscous"] = self.damp_viscous
         return ContactDump(shapes=self.shapes, particles=particles, contacts=contacts,
                            timestep=self.step_count, time=self.time, material=material,
                            quasistatic=dict(flag=int(qs[0]), max_force=qs[1], max_torque=qs[2],
@@ -552,7 +557,8 @@ class Scene:
                 if name == "bar":
                     bar.setdefault("y", pos)
         args = dict(kn=m["kn"], kt=m["kt"], mu=m["mu"], damp_normal=m.get("damp_normal", 0.0),
-                    damp_local=m.get("damp_local", 0.0), density=m["density"],
+                    damp_local=m.get("damp_local", 0.0), damp_viscous=m.get("damp_viscous", 0.0),
+                    density=m["density"],
                     thickness=m["thickness"], walls=walls, bar=bar, mass=P["mass"],
                     inertia=P["inertia"])
         args.update(kwargs)
