@@ -65,6 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("stability", help="the stability matrix (BEM half)")
     s.add_argument("--part", choices=["bem"], default="bem")
+    s.add_argument("--cases", type=_strs, default=None,
+                   help="subset of cases (aspect,sphero,uncapped,approach,contact,few,"
+                        "imbalance,cond,precision); the CSV keeps the other cases' rows")
     s.add_argument("--out", default="docs")
     s.add_argument("--quick", action="store_true")
 
@@ -187,7 +190,7 @@ def main(argv=None) -> int:
     if args.cmd == "stability":
         from . import stability_bem
 
-        stability_bem.run(out=args.out, quick=args.quick)
+        stability_bem.run(out=args.out, quick=args.quick, cases=args.cases)
         return 0
     if args.cmd == "all":
         run_all(out=args.out, quick=args.quick, stability=not args.skip_stability)

@@ -153,7 +153,58 @@ def case_aspect(scheme=None, quick=False):
             rows.append(_row("aspect", v, len(s.element_lengths),
                              _classify(err, PATCH_TOL[scheme], w),
                              err, "patch max rel err (core)", dt, "; ".join(w)))
+            # contact loads: two opposite passive forces across the short (y) axis at the
+            # centre; no closed form, so self-convergence L = a against L = a/2
+            res2, exc2, w2 = _capture(lambda: _pinch_convergence(make(ar), a, scheme))
+            v2 = f"{kind} AR={ar} pinch, L=a vs a/2 {scheme or 'default'}"
+            if exc2:
+                rows.append(_row("aspect", v2, 0, "error", detail=exc2))
+            else:
+                d, n2, smax = res2
+                rows.append(_row("aspect", v2, n2, "ok" if math.isfinite(d) else "NaN", d,
+                                 "max|s(a)-s(a/2)| / max|s(a/2)| (core, >= h/4 from loads)", 0.0,
+                                 f"max |sigma| {smax:.3g} Pa; " + "; ".join(w2)))
     return rows
+
+
+def _pinch_convergence(core, a, scheme):
+    """Diametral passive contact forces across y through the centroid; L = a and a/2."""
+    import pybsem
+
+    shape = pybsem.Spheropolygon(core, a)
+    pts = _core_grid(shape, 15)
+    ymax = float(np.max(core[:, 1])) + a
+    ymin = float(np.min(core[:, 1])) - a
+    # the contact points sit on the dilated boundary above/below the centroid
+    at = np.array([[0.0, ymax], [0.0, ymin]])
+    at[:, 1] = [_boundary_y(shape, +1), _boundary_y(shape, -1)]
+    f = np.array([[0.0, -1e4], [0.0, 1e4]])
+    # away from the load points (the stress is singular there): at least half the
+    # half-thickness from both contacts
+    half = 0.5 * (at[0, 1] - at[1, 1])
+    dmin = np.min(np.hypot(pts[:, None, 0] - at[None, :, 0], pts[:, None, 1] - at[None, :, 1]),
+                  axis=1)
+    pts = pts[dmin >= 0.5 * half]
+    out = []
+    for h in (a, 0.5 * a):
+        s = _solver(shape, scheme, element_length=h)
+        out.append((np.asarray(s.stress(pts, forces=f, at=at, roles="passive")),
+                    len(s.element_lengths)))
+    (s1, _), (s2, n2) = out
+    smax = float(np.abs(s2).max())
+    return float(np.abs(s1 - s2).max() / smax), n2, smax
+
+
+def _boundary_y(shape, sign):
+    """y of the dilated boundary on the line x = 0 (top for sign = +1)."""
+    b = shape.boundary()
+    st, en = b.starts, b.ends
+    ys = []
+    for p, q in zip(st, en):
+        if (p[0] - 0.0) * (q[0] - 0.0) <= 0 and p[0] != q[0]:
+            t = -p[0] / (q[0] - p[0])
+            ys.append(p[1] + t * (q[1] - p[1]))
+    return max(ys) if sign > 0 else min(ys)
 
 
 def case_sphero(scheme=None, quick=False, max_elements=None):
@@ -205,8 +256,8 @@ def case_uncapped(scheme=None, quick=False, ratio=1e-4):
     dt = time.perf_counter() - t0
     v = f"a/size={ratio:g} uncapped {scheme or 'default'}"
     if exc:
-        return [_row("sphero", v, n, "error", t=dt, detail=exc[:300])]
-    return [_row("sphero", v, n, "ok", t=dt, detail="; ".join(w))]
+        return [_row("uncapped", v, n, "error", t=dt, detail=exc[:300])]
+    return [_row("uncapped", v, n, "ok", t=dt, detail="; ".join(w))]
 
 
 def case_approach(scheme=None, quick=False):
@@ -436,7 +487,8 @@ def case_cond(scheme=None, quick=False):
     import pybsem
 
     rows = []
-    for n in ((16, 64, 224) if quick else (16, 32, 64, 112, 224, 448, 900, 1800)):
+    # 2-norm condition numbers by SVD: O(n^3) with a large constant, capped at 900 elements
+    for n in ((16, 64, 224) if quick else (16, 32, 64, 112, 224, 448, 900)):
         v = f"disk n={n} {scheme or 'default'}"
 
         def go():
@@ -451,6 +503,24 @@ def case_cond(scheme=None, quick=False):
             rows.append(_row("cond", v, n, "ok" if math.isfinite(res[0]) else "NaN", res[0],
                              "cond2(bordered matrix)", 0.0,
                              f"cond2(A) = {res[1]:.3e} (singular: rigid modes)"))
+    # polygons: a thin rectangle (AR 10) with shrinking sphero-radius (element length = a)
+    import pybsem as _pb
+
+    for r in ((1e-1, 3e-2) if quick else (1e-1, 3e-2, 1e-2, 5e-3)):
+        shape = _pb.Spheropolygon(_rectangle(10.0), r * SIZE)
+        v = f"rectangle AR=10 a/size={r:g} {scheme or 'default'}"
+
+        def go2():
+            s = _solver(shape, scheme)
+            A, M = _regularised_matrix(s)
+            return len(s.element_lengths), float(np.linalg.cond(M))
+
+        res, exc, w = _capture(go2)
+        if exc:
+            rows.append(_row("cond", v, 0, "error", detail=exc))
+        else:
+            rows.append(_row("cond", v, res[0], "ok" if math.isfinite(res[1]) else "NaN",
+                             res[1], "cond2(bordered matrix)", 0.0, "; ".join(w)))
     return rows
 
 
@@ -551,13 +621,14 @@ def run_case(name, scheme=None, quick=False, timeout=600, mem_gb=4.0, **kwargs):
 
 
 def run(out="docs", quick=False, schemes=("constant", "default"), cases=None, log=print,
-        max_elements=4000):
+        max_elements=2500):
     rows = []
     for name in (cases or list(CASES)):
         for scheme in schemes:
             kw = {"max_elements": max_elements} if name == "sphero" else {}
             t0 = time.perf_counter()
-            rs = run_case(name, scheme, quick, **kw)
+            mem = 6.0 if name in ("sphero", "uncapped") else 4.0
+            rs = run_case(name, scheme, quick, mem_gb=mem, timeout=900, **kw)
             for r in rs:
                 val = r["value"]
                 val = f"{val:.3e}" if isinstance(val, float) else str(val)
@@ -567,6 +638,10 @@ def run(out="docs", quick=False, schemes=("constant", "default"), cases=None, lo
             rows.extend(rs)
     path = os.path.join(out, "figures", "validation_stability_bem.csv")
     os.makedirs(os.path.dirname(path), exist_ok=True)
+    if cases and os.path.exists(path):  # a subset: keep the other cases' rows
+        with open(path) as fh:
+            old = [r for r in csv.DictReader(fh) if r["case"] not in set(cases)]
+        rows = old + rows
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=FIELDS, extrasaction="ignore")
         w.writeheader()
