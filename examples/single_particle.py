@@ -73,6 +73,7 @@ AREA = math.pi * R * R   # every particle's area
 F = 2e5                  # N, the diametrical load (per m of thickness)
 G, NU = 2e9, 0.2         # paper table 1
 PARTS = ("ar", "position", "cn", "diameters", "average")
+STUDIES = ("ar", "position", "cn", "diameters", "average")
 MPA = 1e-6
 
 
@@ -198,6 +199,11 @@ def max_tension(p, sigma):
     return float(s1[k]), p.points[k]
 
 
+def depth_mm(p, x):
+    """Depth of a point below the BEM boundary, mm."""
+    return -1e3 * float(p.solver.boundary.signed_distance(np.asarray(x)[None])[0])
+
+
 def average_tensor(load, area):
     """sigma_avg = (1/A) sum sym(x (x) f), tension positive, (3,) xx yy xy."""
     x, f = load["at"], load["forces"]
@@ -246,7 +252,8 @@ def study_ar(cfg, get, res, figs):
         d = float(top[1] - bot[1])
         rows.append({"AR": ar, "elements": p.solver.n_elements, "d_m": d,
                      "max_tension_MPa": smax * MPA, "at_x_m": float(at[0]),
-                     "at_y_m": float(at[1]), "ref_2F_over_pi_d_MPa": 2 * F / (math.pi * d) * MPA,
+                     "at_y_m": float(at[1]), "depth_mm": depth_mm(p, at),
+                     "ref_2F_over_pi_d_MPa": 2 * F / (math.pi * d) * MPA,
                      "imbalance": imb.relative})
     ars = np.array([r["AR"] for r in rows])
     sm = np.array([r["max_tension_MPa"] for r in rows])
@@ -272,15 +279,16 @@ def study_position(cfg, get, res, figs):
         d = float(top[1] - bot[1])
         rows.append({"position": "I II III IV V VI".split()[k], "x_over_b": frac,
                      "x_m": frac * b, "d_m": d, "max_tension_MPa": smax * MPA,
-                     "at_x_m": float(at[0]), "at_y_m": float(at[1]), "imbalance": imb.relative})
+                     "at_x_m": float(at[0]), "at_y_m": float(at[1]), "depth_mm": depth_mm(p, at),
+                     "imbalance": imb.relative})
         fields.append((f"x = {frac:g} b", sigma, load))
     sm = np.array([r["max_tension_MPa"] for r in rows])
     rises = bool(np.all(np.diff(sm) > 0))
     res["position"] = {
         "rows": rows, "b_m": b,
         "claim": "the maximum tensile stress rises as the contacts come closer (x -> tip, fig. 11(b))",
-        "ours": ", ".join(f"x={r['x_over_b']:g}b: {r['max_tension_MPa']:.3f} MPa (d={r['d_m'] * 100:.1f} cm)"
-                          for r in rows) + ("; rising at every step" if rises else "; NOT monotonic"),
+        "ours": ", ".join(f"x={r['x_over_b']:g}b: {r['max_tension_MPa']:.3f} MPa (d={r['d_m'] * 100:.1f} cm, "
+                          f"max {r['depth_mm']:.0f} mm deep)" for r in rows) + ("; rising at every step" if rises else "; NOT monotonic"),
         "agree": rises}
     return p, fields
 
@@ -299,7 +307,8 @@ def study_cn(cfg, get, res, figs):
                 series.append((th, smax, sigma, load))
                 rows.append({"particle": label, "CN": cn, "theta_deg": th,
                              "max_tension_MPa": smax * MPA, "at_x_m": float(at[0]),
-                             "at_y_m": float(at[1]), "imbalance": imb.relative})
+                             "at_y_m": float(at[1]), "depth_mm": depth_mm(p, at),
+                                     "imbalance": imb.relative})
             out[(ar, cn)] = (p, series)
     th = np.array(cfg.thetas, float)
 
@@ -311,6 +320,7 @@ def study_cn(cfg, get, res, figs):
     circ_cn = bool(np.all(c4[pos] < c3[pos]))
     circ_drop = bool(np.all(np.diff(c3) < 0) and np.all(np.diff(c4) < 0))
     ell_not = bool(np.any(e4[pos] >= e3[pos]) or np.any(np.diff(e3) > 0) or np.any(np.diff(e4) > 0))
+    edepth = [r["depth_mm"] for r in rows if r["particle"] != "circle"]
 
     def fmt(a):
         return "/".join(f"{v:.3f}" for v in a)
@@ -329,7 +339,8 @@ def study_cn(cfg, get, res, figs):
              "agree": circ_drop},
             {"claim": "ellipse (AR = 2): the cushioning rule fails (CN = 4 not lower, or the "
                       "stress rises with the angle)",
-             "ours": f"ellipse CN3 {fmt(e3)} vs CN4 {fmt(e4)} MPa"
+             "ours": f"ellipse CN3 {fmt(e3)} vs CN4 {fmt(e4)} MPa (maxima "
+                     + "/".join(f"{v:.0f}" for v in edepth) + " mm below the surface, CN3 then CN4)"
                      + ("" if ell_not else " (CN4 below CN3 and falling: the rule holds here)"),
              "agree": ell_not},
         ]}
@@ -704,8 +715,8 @@ def build_config(args):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--parts", default=",".join(PARTS),
-                    help=f"comma-separated studies: {', '.join(PARTS)} [all]")
+    ap.add_argument("--parts", default=",".join(STUDIES),
+                    help=f"comma-separated studies: {', '.join(STUDIES)} [all]")
     ap.add_argument("--quick", action="store_true", help="reduced size (smoke test)")
     ap.add_argument("--out", default=str(HERE / "out" / "single_particle"),
                     help="output directory [examples/out/single_particle]")
@@ -716,9 +727,9 @@ def main(argv=None):
                          "the paper's Brazilian arc]; 0: one element")
     args = ap.parse_args(argv)
     parts = [s.strip() for s in args.parts.split(",") if s.strip()]
-    bad = [s for s in parts if s not in PARTS]
+    bad = [s for s in parts if s not in STUDIES]
     if bad:
-        ap.error(f"unknown part(s) {bad}; choose from {PARTS}")
+        ap.error(f"unknown part(s) {bad}; choose from {STUDIES}")
     cfg = build_config(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -735,7 +746,7 @@ def main(argv=None):
     res, store, timing = {}, {}, {}
     study = {"ar": study_ar, "position": study_position, "cn": study_cn,
              "diameters": study_diameters, "average": study_average}
-    for part in PARTS:
+    for part in STUDIES:
         if part not in parts:
             continue
         t0 = time.perf_counter()
