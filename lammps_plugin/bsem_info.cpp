@@ -3,6 +3,7 @@
 #include "bsem_styles.h"
 #include "lammpsplugin_abi.h"
 
+#include "comm.h"
 #include "error.h"
 #include "lammps.h"
 #include "utils.h"
@@ -15,5 +16,5 @@ void BsemInfo::command(int narg, char ** /*arg*/)
   std::string msg = "pybsem LAMMPS plugin " BSEM_PLUGIN_VERSION " (built for LAMMPS " BSEM_LAMMPS_VERSION
                     ", running LAMMPS " + std::string(lmp->version) + ")\n  styles:";
   for (const auto &s : bsem_registered_styles()) msg += " " + s;
-  utils::logmesg(lmp, msg + "\n");
+  if (comm->me == 0) utils::logmesg(lmp, msg + "\n");
 }
