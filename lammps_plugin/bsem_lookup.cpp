@@ -53,10 +53,7 @@ std::vector<BsemRecordSource> LAMMPS_NS::bsem_record_sources(LAMMPS *lmp)
   std::vector<BsemRecordSource> out;
   auto *pair = dynamic_cast<PairBsem *>(lmp->force->pair_match("bsem", 1));
   if (pair)
-    // TODO(helper 1): PairBsem has no records_step() (the step of its last compute()); until
-    // it has one, its records are taken as current once any run has been set up
-    out.push_back({"pair bsem", &pair->contact_records(),
-                   lmp->update->first_update ? (long long) lmp->update->ntimestep : -1LL});
+    out.push_back({"pair bsem", &pair->contact_records(), (long long) pair->records_step()});
   for (Fix *f : lmp->modify->get_fix_by_style("^bsem/wall$")) {
     auto *w = dynamic_cast<FixBsemWall *>(f);
     out.push_back({std::string("fix ") + f->id + " bsem/wall", &w->contact_records(),

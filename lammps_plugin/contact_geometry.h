@@ -1,6 +1,6 @@
-/* Vertex-on-core geometry of docs/contact-model.md section 2: the closest feature of a
-   vertex on a convex core, the contact normal and point, the vertex-vertex (corner) rule
-   and the history code of a contact. Header-only, no LAMMPS types.
+/* Vertex-on-core geometry of docs/contact-model.md section 2 (version 2): the closest
+   feature of a vertex on a convex core, the contact normal and point, and which vertices of
+   a pair are tested. Header-only, no LAMMPS types.
 
    Cores are given as interleaved global coordinates xy[2k], xy[2k+1], k = 0..n-1,
    counter-clockwise; a disk's core is its single vertex (its centre). */
@@ -11,14 +11,6 @@
 #include <vector>
 
 namespace bsem {
-
-/* History code of contact-model.md 2: v * 65536 + (edge e: e ; vertex w: 32768 + w). */
-constexpr int CODE_VERTEX_SHIFT = 65536;
-constexpr int CODE_VERTEX_FEATURE = 32768;
-inline int feature_code(int v, int edge, int w)
-{
-  return v * CODE_VERTEX_SHIFT + (edge >= 0 ? edge : CODE_VERTEX_FEATURE + w);
-}
 
 /* The closest point of a core boundary to a point X. */
 struct CoreFeature {
@@ -118,7 +110,7 @@ struct PairContact {
   int v;           // the first particle's vertex
   int edge;        // the second particle's edge (edge feature) or -1
   int w;           // the second particle's vertex (vertex feature) or -1
-  int code;        // feature_code(v, edge, w)
+  int code;        // history code: v (contact-model.md 2)
   double delta;    // overlap
   double d;        // |X - Y|
   double N[2];     // unit normal, on the first particle
@@ -126,37 +118,41 @@ struct PairContact {
 };
 
 /* A vertex strictly inside (or exactly on) the other core: the error state of
-   contact-model.md 6. */
+   contact-model.md 2.4 and 6. */
 struct PairContactError {
   int dir;        // as in PairContact
   int vertex;     // the offending vertex of the first particle
   bool inside;    // strictly inside (true) or exactly on the core boundary (false)
 };
 
-/* Every contact between P and Q (both directions, corner rule), in the canonical order:
-   direction P -> Q first, vertices in index order. cb(const PairContact &) is called for
-   each. xyP: P's global core (nP vertices), sP its centroid, rcP = max_v |v| (the core's
-   circumradius about sP), aP its sphero-radius; same for Q. Returns true, or false with
-   `err` filled when a vertex is inside the other's core (no callback after that).
-   The per-vertex prefilter |X - s| > (rc + a1 + a2)(1 + 1e-9) only skips vertices whose
-   overlap is provably negative. */
+/* Every contact between P and Q by the rules of contact-model.md 2 (version 2), in the
+   canonical order: direction P -> Q first, vertices in index order. Which vertices are
+   tested:
+     - two disks: P's centre against Q's (one contact, P -> Q);
+     - a disk and a polygon: the disk's centre against the polygon's core only;
+     - two polygons: every vertex of each against the other's core, both directions, no
+       deduplication (a mutual corner counts twice).
+   cb(const PairContact &) is called for each contact. xyP: P's global core (nP vertices),
+   sP its centroid, rcP = max_v |v| (the core's circumradius about sP), aP its
+   sphero-radius; same for Q. Returns true, or false with `err` filled when a tested vertex
+   is strictly inside the other's core or on it (d = 0), whether or not it overlaps (no
+   callback after that). The per-vertex prefilter |X - s| > (rc + a1 + a2)(1 + 1e-9) only
+   skips vertices whose overlap is provably negative and that cannot be inside the core
+   (the core lies within rc of its centroid). */
 template <class CB>
 inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2], double rcP,
                                   double aP, const double *xyQ, int nQ, const double sQ[2],
                                   double rcQ, double aQ, CB &&cb, PairContactError &err)
 {
-  // vv[v] = w when P's vertex v made a vertex-vertex contact with Q's vertex w (P -> Q)
-  int vv_small[64];
-  std::vector<int> vv_big;
-  int *vv = vv_small;
-  if (nP > 64) {
-    vv_big.assign(nP, -1);
-    vv = vv_big.data();
-  } else {
-    for (int k = 0; k < nP; k++) vv[k] = -1;
-  }
+  // disk-disk: P -> Q only; disk-polygon: only the disk's centre against the polygon
+  bool do_dir[2] = {true, true};
+  if (nP == 1)
+    do_dir[1] = false;
+  else if (nQ == 1)
+    do_dir[0] = false;
 
   for (int dir = 0; dir < 2; dir++) {
+    if (!do_dir[dir]) continue;
     const double *xy1 = dir ? xyQ : xyP;
     const double *xy2 = dir ? xyP : xyQ;
     const int n1 = dir ? nQ : nP, n2 = dir ? nP : nQ;
@@ -178,21 +174,12 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
         return false;
       }
       if (!(a1 + a2 - f.d > 0.0)) continue;
-      const int w = (f.vertex >= 0) ? f.vertex : -1;
-      const int edge = (f.vertex >= 0) ? -1 : f.edge;
-      if (w >= 0) {
-        if (dir == 0) {
-          vv[v] = w;
-        } else if (vv[w] == v) {
-          continue;    // the same corner pair, already counted as P -> Q
-        }
-      }
       PairContact c;
       c.dir = dir;
       c.v = v;
-      c.edge = edge;
-      c.w = w;
-      c.code = feature_code(v, edge, w);
+      c.w = (f.vertex >= 0) ? f.vertex : -1;
+      c.edge = (f.vertex >= 0) ? -1 : f.edge;
+      c.code = v;
       c.d = f.d;
       contact_frame(X, f.Y, f.d, a1, a2, c.delta, c.N, c.p);
       cb(c);

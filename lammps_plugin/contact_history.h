@@ -5,7 +5,8 @@
    Every atom has nslots slots of NVALUE doubles, packed from slot 0 (partner == 0 ends
    the used slots):
        [0] partner   particle tag (> 0) or -wall_id (< 0)
-       [1] code      feature code (contact_geometry.h feature_code(); walls: the vertex)
+       [1] code      the vertex index v of the contact's vertex owner (contact-model.md 2:
+                     the key is (first id, second id, v); walls: the vertex too)
        [2] dir       direction (pair: 0 = the lower-id particle is the vertex owner, 1 = the
                      higher-id one; walls: 0)
        [3] xi        tangential displacement (m)

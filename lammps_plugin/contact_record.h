@@ -17,6 +17,10 @@ struct ContactRecord {
   int role;          // BSEM_ROLE_ACTIVE (its vertex), _PASSIVE (its edge), _DISK
   int vertex, edge;  // vertex index (active/disk, edge = -1) or edge index (passive, vertex = -1)
   double delta;      // overlap (m)
+  // not written; the dump's order of rows with equal (id, partner, vertex, edge)
+  // (contact-model.md 2): the vertex owner's row first, then by the partner's vertex index
+  int owner = 1;     // 1: this row's particle owns the contact's vertex (walls: always)
+  int pvertex = -1;  // the partner's vertex index of the contact (owner rows: -1)
 };
 
 }    // namespace LAMMPS_NS

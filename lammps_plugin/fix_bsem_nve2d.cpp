@@ -1,4 +1,4 @@
-/* fix bsem/nve2d: velocity-Verlet in 2D with Cundall local damping
+/* fix bsem/nve2d: velocity-Verlet in 2D with Cundall local damping and a viscous drag
    (docs/contact-model.md 5; docs/commands/fix_bsem_nve2d.md). */
 #include "fix_bsem_nve2d.h"
 
@@ -19,17 +19,22 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 namespace {
-// D(f, v) = f - alpha |f| sign(v), sign(0) = 0
-inline double damped(double fv, double vel, double alpha)
+// D(f, v) = f - alpha |f| sign(v) - gm v, sign(0) = 0, with gm = gamma m (gamma I for the
+// torque) and v the velocity before the half-kick
+inline double damped(double fv, double vel, double alpha, double gm)
 {
-  if (alpha == 0.0) return fv;
-  const double s = (vel > 0.0) ? 1.0 : ((vel < 0.0) ? -1.0 : 0.0);
-  return fv - alpha * std::fabs(fv) * s;
+  double out = fv;
+  if (alpha != 0.0) {
+    const double s = (vel > 0.0) ? 1.0 : ((vel < 0.0) ? -1.0 : 0.0);
+    out = fv - alpha * std::fabs(fv) * s;
+  }
+  if (gm != 0.0) out -= gm * vel;
+  return out;
 }
 }    // namespace
 
 FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), alpha(0.0), dtv(0.0), dtf(0.0), fshape(nullptr)
+    Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr)
 {
   int iarg = 3;
   while (iarg < narg) {
@@ -40,8 +45,17 @@ FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
       if (!(alpha >= 0.0 && alpha < 1.0))
         error->all(FLERR, "Fix bsem/nve2d: damp_local must be in [0, 1), got {}", arg[iarg + 1]);
       iarg += 2;
+    } else if (key == "damp_viscous") {
+      if (iarg + 1 >= narg)
+        error->all(FLERR, "Fix bsem/nve2d: keyword damp_viscous needs a value");
+      gamma = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(gamma >= 0.0) || !std::isfinite(gamma))
+        error->all(FLERR, "Fix bsem/nve2d: damp_viscous must be a finite rate >= 0 (1/s), got {}",
+                   arg[iarg + 1]);
+      iarg += 2;
     } else {
-      error->all(FLERR, "Fix bsem/nve2d: unknown keyword {} (known: damp_local)", key);
+      error->all(FLERR, "Fix bsem/nve2d: unknown keyword {} (known: damp_local damp_viscous)",
+                 key);
     }
   }
   if (domain->dimension != 2) error->all(FLERR, "Fix bsem/nve2d requires dimension 2");
@@ -87,10 +101,11 @@ void FixBsemNVE2D::initial_integrate(int)
     if (!(mask[i] & groupbit)) continue;
     const double m = rmass[i];
     const double I = fshape->inertia(i);
-    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha) / m;
-    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha) / m;
+    const double gm = gamma * m, gI = gamma * I;
+    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha, gm) / m;
+    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha, gm) / m;
     v[i][2] = 0.0;
-    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha) / I;
+    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha, gI) / I;
     omega[i][0] = 0.0;
     omega[i][1] = 0.0;
     x[i][0] += dtv * v[i][0];
@@ -110,10 +125,11 @@ void FixBsemNVE2D::final_integrate()
     if (!(mask[i] & groupbit)) continue;
     const double m = rmass[i];
     const double I = fshape->inertia(i);
-    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha) / m;
-    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha) / m;
+    const double gm = gamma * m, gI = gamma * I;
+    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha, gm) / m;
+    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha, gm) / m;
     v[i][2] = 0.0;
-    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha) / I;
+    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha, gI) / I;
     omega[i][0] = 0.0;
     omega[i][1] = 0.0;
   }

@@ -1,8 +1,9 @@
-/* fix ID group bsem/nve2d [damp_local ALPHA]
+/* fix ID group bsem/nve2d [damp_local ALPHA] [damp_viscous GAMMA]
 
    Velocity-Verlet in the x-y plane for pybsem particles (docs/contact-model.md 5): x, y,
-   theta (d_theta of fix bsem/shape), vx, vy, omega_z, with Cundall's local damping
-   D(f, v) = f - alpha |f| sign(v) applied inside the update (atom->f and atom->torque are
+   theta (d_theta of fix bsem/shape), vx, vy, omega_z, with Cundall's local damping and a
+   viscous drag D(f, v) = f - alpha |f| sign(v) - gamma m v (torque: - gamma I omega), v the
+   velocity before each half-kick, applied inside the update (atom->f and atom->torque are
    not changed). vz, omega_x, omega_y are set to zero. */
 #ifdef FIX_CLASS
 // clang-format off
@@ -27,9 +28,10 @@ class FixBsemNVE2D : public Fix {
   void final_integrate() override;
   void reset_dt() override;
   double damp_local() const { return alpha; }
+  double damp_viscous() const { return gamma; }
 
  protected:
-  double alpha;
+  double alpha, gamma;
   double dtv, dtf;
   FixBsemShape *fshape;
 };

@@ -302,7 +302,8 @@ void PairBsem::compute(int eflag, int vflag)
         double F[2];
         double xi = 0.0;
         if (hist) {
-          // both atoms hold the same (code, dir, xi); use the local one(s)
+          // key (first id, second id, v): both atoms hold the same (code = v, dir, xi), so
+          // the history carries over when the closest feature changes; use the local one(s)
           double *xiA = Alocal ? history->find_or_add(A, (double) tag[B], c.code, c.dir) : nullptr;
           xi = xiA ? *xiA : 0.0;
           double *xiB = nullptr;
@@ -351,6 +352,8 @@ void PairBsem::compute(int eflag, int vflag)
           r.vertex = c.v;
           r.edge = -1;
           r.delta = c.delta;
+          r.owner = 1;
+          r.pvertex = -1;
           records.push_back(r);
         }
         if (Blocal) {
@@ -375,6 +378,8 @@ void PairBsem::compute(int eflag, int vflag)
             r.edge = -1;
           }
           r.delta = c.delta;
+          r.owner = 0;
+          r.pvertex = c.v;
           records.push_back(r);
         }
       };

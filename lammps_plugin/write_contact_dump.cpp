@@ -28,7 +28,9 @@ namespace {
 enum { P_ID, P_SHAPE, P_X, P_Y, P_THETA, P_VX, P_VY, P_OMEGA, P_FX, P_FY, P_TORQUE, P_MASS,
        P_INERTIA, P_NCOL };
 // columns of one contact row
-enum { C_ID, C_PARTNER, C_PX, C_PY, C_FX, C_FY, C_ROLE, C_VERTEX, C_EDGE, C_DELTA, C_NCOL };
+// (C_NOTOWNER, C_PVERTEX: not written, they order rows with equal (id, partner, vertex, edge))
+enum { C_ID, C_PARTNER, C_PX, C_PY, C_FX, C_FY, C_ROLE, C_VERTEX, C_EDGE, C_DELTA, C_NOTOWNER,
+       C_PVERTEX, C_NCOL };
 
 const char *role_name(int role)
 {
@@ -145,7 +147,7 @@ std::string LAMMPS_NS::write_bsem_contact_dump(LAMMPS *lmp, const std::string &f
       const double row[C_NCOL] = {(double) r.id,  (double) r.partner, r.p[0],
                                   r.p[1],         r.f[0],             r.f[1],
                                   (double) r.role, (double) r.vertex, (double) r.edge,
-                                  r.delta};
+                                  r.delta,        r.owner ? 0.0 : 1.0, (double) r.pvertex};
       crow.insert(crow.end(), row, row + C_NCOL);
     }
 
@@ -158,7 +160,8 @@ std::string LAMMPS_NS::write_bsem_contact_dump(LAMMPS *lmp, const std::string &f
   int ok = 1;
   std::string why;
   if (me == 0) {
-    // sort particles by id, contacts by (id, partner, vertex, edge), ties by the point
+    // sort particles by id, contacts by (id, partner, vertex, edge), ties (contact-model.md
+    // 2): the vertex owner's row first, then by the partner's vertex index
     std::vector<long long> pord(np), cord(nc);
     std::iota(pord.begin(), pord.end(), 0);
     std::iota(cord.begin(), cord.end(), 0);
@@ -167,7 +170,8 @@ std::string LAMMPS_NS::write_bsem_contact_dump(LAMMPS *lmp, const std::string &f
               [P](long long a, long long b) { return P[a * P_NCOL] < P[b * P_NCOL]; });
     std::sort(cord.begin(), cord.end(), [C](long long a, long long b) {
       const double *x = C + a * C_NCOL, *y = C + b * C_NCOL;
-      static const int keys[] = {C_ID, C_PARTNER, C_VERTEX, C_EDGE, C_PX, C_PY, C_FX, C_FY, C_DELTA};
+      static const int keys[] = {C_ID, C_PARTNER, C_VERTEX, C_EDGE, C_NOTOWNER, C_PVERTEX,
+                                 C_PX, C_PY, C_FX, C_FY, C_DELTA};
       for (int k : keys)
         if (x[k] != y[k]) return x[k] < y[k];
       return false;

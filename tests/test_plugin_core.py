@@ -324,7 +324,9 @@ def test_square_vertex_on_edge_force_and_torque(plugin, tmp_path):
     lmp.close()
 
 
-def test_corner_corner_contact_counted_once(plugin, tmp_path):
+def test_corner_corner_contact_counted_twice(plugin, tmp_path):
+    """Contract v2: a mutual corner is found from both vertices (no deduplication), two
+    identical contacts (v2's price for a continuous, conservative model)."""
     delta = 4e-4
     g = (2 * A_SQ - delta) / math.sqrt(2)    # corner to corner distance 2a - delta
     s = 2 * H + g
@@ -332,8 +334,8 @@ def test_corner_corner_contact_counted_once(plugin, tmp_path):
     lmp.command("run 0")
     f = per_atom(lmp, "f")
     d = math.hypot(s - 2 * H, s - 2 * H)
-    expect = -KN * (2 * A_SQ - d) / math.sqrt(2) * np.array([1.0, 1.0])
-    assert _rel(f[0, :2], expect) < 1e-12    # once, not twice
+    expect = -2 * KN * (2 * A_SQ - d) / math.sqrt(2) * np.array([1.0, 1.0])
+    assert _rel(f[0, :2], expect) < 1e-12    # twice: vertex 2 of 1 and vertex 0 of 2
     assert np.array_equal(f[1, :2], -f[0, :2])
     lmp.close()
 
@@ -670,7 +672,7 @@ def test_restart_continues_exactly(plugin, tmp_path):
 
 
 # ------------------------------------------------------------------------------------------
-# against the independent reference DEM (pybsem.dem, contract v1 rules)
+# against the independent reference DEM (pybsem.dem, contract v2 rules: its default)
 # ------------------------------------------------------------------------------------------
 
 
@@ -690,7 +692,7 @@ def test_packing_matches_reference_dem(plugin, tmp_path):
     om = rng.normal(0, 2.0, n)
     kn, kt, mu, zeta, alpha, dt = 6e8, 1.2e7, 0.5, 0.2, 0.3, 2e-6
     sc = dem.Scene(shapes, shp, pos, th, velocity=vel, omega=om, kn=kn, kt=kt, mu=mu,
-                   damp_normal=zeta, damp_local=alpha, dt=dt, rules="v1", backend="numpy")
+                   damp_normal=zeta, damp_local=alpha, dt=dt, backend="numpy")
     atoms = [dict(x=pos[k, 0], y=pos[k, 1], shape=int(shp[k]) + 1, theta=th[k], vx=vel[k, 0],
                   vy=vel[k, 1], w=om[k]) for k in range(n)]
     lmp = build(plugin, tmp_path, atoms, pair=f"kn {kn} kt {kt} mu {mu} damp_normal {zeta}",
