@@ -116,22 +116,34 @@ def measured_block(out="docs") -> str:
         rows = bz.read_csv(p)
         parts += ["", "### Brazilian disk: BEM and FEM (times in s, errors relative)", "",
                   _md_table(rows, ["method", "scheme", "load", "n_elements", "dof", "t_setup",
-                                   "t_points", "t_load", "t_total", "err_centre",
-                                   "err_diameter"],
-                            {"t_load": "{:.2e}", "err_centre": "{:.2e}",
+                                   "t_points", "t_load", "t_total", "cpu_total", "load1",
+                                   "err_centre", "err_diameter"],
+                            {"t_load": "{:.2e}", "load1": "{:.1f}", "err_centre": "{:.2e}",
                              "err_diameter": "{:.2e}"}),
-                  "", "Speed ratio at equal error (FEM time / BEM time, t_total, "
-                  "interpolated on the log-log curves):", ""]
+                  "", "Speed ratio at equal error, FEM time / BEM time (> 1: the BEM is "
+                  "faster); `envelope`: interpolated on the running-minimum envelope of the "
+                  "measured points, `fit`: the log-log regression lines (the paper's "
+                  "first-order fits):", ""]
         parts += [f"- {line}" for line in bz.summary_lines(rows)]
     for name, title in (("flamant", "Diametral point loads (Flamant), full field"),
-                        ("patch", "Patch test (random convex heptagon, a = 1 mm)"),
-                        ("stability_bem", "Stability matrix, BEM half")):
+                        ("patch", "Patch test (random convex heptagon, a = 1 mm)")):
         p = os.path.join(fig, f"validation_{name}.csv")
         if os.path.exists(p):
             with open(p) as fh:
                 rows = list(csv.DictReader(fh))
             if rows:
                 parts += ["", f"### {title}", "", _md_table(rows, list(rows[0].keys()))]
+    p = os.path.join(fig, "validation_stability_bem.csv")
+    if os.path.exists(p):
+        with open(p) as fh:
+            rows = list(csv.DictReader(fh))
+        count = {}
+        for r in rows:
+            count[r["outcome"]] = count.get(r["outcome"], 0) + 1
+        parts += ["", "### Stability matrix, BEM half", "",
+                  f"{len(rows)} rows in `figures/validation_stability_bem.csv` ("
+                  + ", ".join(f"{v} {k}" for k, v in sorted(count.items()))
+                  + "); read in [stability.md](stability.md)."]
     parts += ["", END]
     return "\n".join(parts)
 

@@ -366,8 +366,23 @@ def machine_info() -> dict:
     return info
 
 
+def headline(rows, level=1e-3) -> str:
+    """One line: FEM/BEM time ratio at equal centre error, CPU time, regression lines."""
+    parts = []
+    for scheme, pairs in speed_ratios(rows, "err_centre", "cpu_total", levels=[3e-2, 1e-2, 3e-3, level],
+                                      mode="fit").items():
+        if "midpoint" in scheme or not pairs:
+            continue
+        lev, r = pairs[-1]
+        parts.append(f"BEM {scheme.split(' (arc')[0]} {r:.2g}x at {lev:.0e}")
+    if not parts:
+        return "speed ratio at equal error: no overlapping error range"
+    return ("FEM time / BEM time at equal centre error (CPU, log-log fits; >1: BEM faster): "
+            + ", ".join(parts))
+
+
 def summary_lines(rows) -> list[str]:
-    lines = []
+    lines = [headline(rows)]
     for err_key, time_key, mode in (("err_centre", "t_total", "envelope"),
                                     ("err_centre", "cpu_total", "envelope"),
                                     ("err_centre", "cpu_total", "fit"),

@@ -506,7 +506,9 @@ def case_cond(scheme=None, quick=False):
     # polygons: a thin rectangle (AR 10) with shrinking sphero-radius (element length = a)
     import pybsem as _pb
 
-    for r in ((1e-1, 3e-2) if quick else (1e-1, 3e-2, 1e-2, 5e-3)):
+    # (a/size 1.5e-2 gives ~820 elements: the SVD of the quadratic scheme's 3300-DOF
+    # matrix takes minutes on the 2 shared cores; smaller sphero-radii are not measured)
+    for r in ((1e-1, 3e-2) if quick else (1e-1, 3e-2, 1.5e-2)):
         shape = _pb.Spheropolygon(_rectangle(10.0), r * SIZE)
         v = f"rectangle AR=10 a/size={r:g} {scheme or 'default'}"
 
