@@ -142,6 +142,11 @@ class BrazilianFEM:
         self.method = self.solver
         if self.method == "auto":
             self.method = "amg" if self.ndof > self.amg_threshold else "splu"
+            if self.method == "amg":
+                try:
+                    import pyamg  # noqa: F401
+                except ImportError:  # pragma: no cover - optional
+                    self.method = "splu"  # slow beyond ~100k DOF, but correct
         if self.method == "splu":
             self._lu = spla.splu(Kff, permc_spec="MMD_AT_PLUS_A")
         elif self.method == "amg":

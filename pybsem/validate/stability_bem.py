@@ -650,4 +650,47 @@ def run(out="docs", quick=False, schemes=("constant", "default"), cases=None, lo
         for r in rows:
             w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
     log(f"wrote {path}")
+    fig = plot_approach(path)
+    if fig:
+        log(f"wrote {fig}")
     return rows
+
+
+def plot_approach(csv_path):
+    """Patch-test error against the distance to the boundary (``approach`` rows)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(csv_path) as fh:
+        rows = [r for r in csv.DictReader(fh) if r["case"] == "approach"
+                and r["outcome"] != "NaN"]
+    if not rows:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    styles = {"midpoint": "o-", "node": "s--", "corner": "^:"}
+    colours = {"constant": "tab:blue", "default": "tab:orange"}
+    for scheme in ("constant", "default"):
+        for where in ("midpoint", "node", "corner"):
+            rs = [r for r in rows if f"towards {where} " in r["variant"]
+                  and r["variant"].endswith(scheme)]
+            if not rs:
+                continue
+            d = np.array([float(r["variant"].split("d/L=")[1].split()[0]) for r in rs])
+            e = np.array([max(float(r["value"]), 1e-16) for r in rs])
+            o = np.argsort(d)
+            label = f"{'constant (paper)' if scheme == 'constant' else 'quadratic (default)'}, towards {where}"
+            ax.loglog(d[o], e[o], styles[where], color=colours[scheme], label=label, ms=4)
+    ax.axvline(1.0, color="grey", lw=0.8)
+    ax.text(1.05, 1e-7, "core boundary\n(d = a = L)", fontsize=7, color="grey")
+    ax.set_xlabel("distance to the BEM boundary / element length")
+    ax.set_ylabel("patch test: max |sigma - sigma0| / 1 MPa")
+    ax.set_title("Evaluation points approaching the boundary (heptagon, a = 1 mm)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    out = os.path.join(os.path.dirname(csv_path), "validation_approach.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
