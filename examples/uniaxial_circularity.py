@@ -139,6 +139,7 @@ def analyse(h5path, dump_path, grid):
     comp_major = 0
     loaded = 0
     n = 0
+    pv = (-np.inf, None, None)
     with h5py.File(h5path, "r") as f:
         g0 = f["dumps/0"]
         for pid in g0["ids"][:]:
@@ -154,6 +155,9 @@ def analyse(h5path, dump_path, grid):
                  (np.abs(pts[:, 1:2] - lin[None]).min(1) < tol)
             s1_grid.append(s1[ok & on])
             s1_all.append(s1[ok])
+            k = int(np.argmax(np.where(ok, s1, -np.inf)))
+            if s1[k] > pv[0]:
+                pv = (float(s1[k]), int(pid), pts[k])
             stds.append(float(s1[ok & on].std()))
             # equal depth: points at least DEPTH inside the particle's surface (a polygon's
             # trusted core is exactly that; a disk's trusted area reaches R - l/2)
@@ -170,10 +174,13 @@ def analyse(h5path, dump_path, grid):
                 comp_major += int(mags[1] >= mags[0] and mags[1] >= mags[2])
     allg = np.concatenate(s1_grid)
     alls = np.concatenate(s1_all)
+    lc = dump.local_frame(pv[1])
+    pv_dist = float(np.hypot(*(lc.points - pv[2]).T).min()) if len(lc) else float("nan")
     dg = np.concatenate(d_grid)
     da = np.concatenate(d_all)
     return {"particles": n, "loaded_particles": loaded,
             "PV_MPa": float(alls.max()) * MPA,
+            "PV_particle": pv[1], "PV_from_contact_mm": 1e3 * pv_dist,
             "AVM_MPa": float(np.mean(np.abs(allg - allg.mean()))) * MPA,
             "AVM_p_MPa": float(np.mean(stds)) * MPA,
             "PV_depth_MPa": float(da.max()) * MPA,
@@ -311,8 +318,9 @@ def main(argv=None):
             ana = analyse(h5, dem["dump"], grid)
             lib = library_timing(h5, dem["dump"]) if k == 0 else None
             print(f"[{shape} seed {seed}] BEM: set-up {bem['operators_s']:.1f} s, "
-                  f"{ana['particles']} particles in {bem['particles_s']:.2f} s, "
-                  f"PV {ana['PV_MPa']:.3f} MPa, AVM {ana['AVM_MPa']:.3f} MPa", flush=True)
+                  f"{ana['particles']} particles, PV {ana['PV_MPa']:.3f} MPa "
+                  f"({ana['PV_from_contact_mm']:.1f} mm from a contact point), "
+                  f"AVM {ana['AVM_MPa']:.3f} MPa", flush=True)
             runs.append({"shape": shape, "seed": seed, "CR": cr[shape], "dir": str(d),
                          "dem": dem, "bem": bem, "lib": lib, **ana})
 
@@ -322,6 +330,7 @@ def main(argv=None):
         rs = [r for r in runs if r["shape"] == shape]
         row = {"shape": shape, "CR": cr[shape], "seeds": len(rs)}
         for key in ("PV_MPa", "AVM_MPa", "AVM_p_MPa", "PV_depth_MPa", "AVM_depth_MPa",
+                    "PV_from_contact_mm",
                     "std_sigma1_MPa", "syy_largest_fraction", "max_imbalance_relative"):
             row[key] = float(np.mean([r[key] for r in rs]))
         row["particles"] = rs[0]["particles"]
@@ -349,9 +358,11 @@ def main(argv=None):
     claims = []
     for key, name in (("PV_MPa", "PV"), ("AVM_MPa", "AVM")):
         ok, v = trend(key)
+        where = ("; each PV lies " + "/".join(f"{r['PV_from_contact_mm']:.1f}" for r in per)
+                 + " mm from a contact point") if name == "PV" else ""
         claims.append({"claim": f"{name} rises as CR falls (fig. 19)",
                        "ours": ", ".join(f"{r['shape']} (CR {r['CR']:.3f}) {x:.3f} MPa"
-                                         for r, x in zip(per, v))
+                                         for r, x in zip(per, v)) + where
                                + {"yes": "; rising at every step", "partly":
                                   "; not at every step", "no": "; not rising", "n/a": ""}[ok],
                        "agree": ok})
@@ -444,9 +455,11 @@ def main(argv=None):
           + ", ".join(f"{r['shape']} {r['lib_max_rel_diff']:.1e}" for r in per)
           + " (max relative difference)."]
     L += ["", f"Total {total:.1f} s.", "", "## Runs", "",
-          "| shape | seed | steps | PV | AVM | AVM_p | particles |", "|---|---|---|---|---|---|---|"]
+          "| shape | seed | steps | PV (MPa) | PV: particle, distance to its nearest contact point (mm) | "
+          "AVM (MPa) | AVM_p (MPa) | particles |", "|---|---|---|---|---|---|---|---|"]
     for r in runs:
         L.append(f"| {r['shape']} | {r['seed']} | {r['dem']['steps']} | {r['PV_MPa']:.3f} | "
+                 f"{r['PV_particle']}, {r['PV_from_contact_mm']:.1f} | "
                  f"{r['AVM_MPa']:.4f} | {r['AVM_p_MPa']:.3f} | {r['particles']} |")
     (out / "uniaxial_circularity.md").write_text("\n".join(L) + "\n")
     (out / "uniaxial_circularity.json").write_text(json.dumps(
