@@ -54,7 +54,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 import warnings
@@ -287,8 +286,10 @@ def study_position(cfg, get, res, figs):
     res["position"] = {
         "rows": rows, "b_m": b,
         "claim": "the maximum tensile stress rises as the contacts come closer (x -> tip, fig. 11(b))",
-        "ours": ", ".join(f"x={r['x_over_b']:g}b: {r['max_tension_MPa']:.3f} MPa (d={r['d_m'] * 100:.1f} cm, "
-                          f"max {r['depth_mm']:.0f} mm deep)" for r in rows) + ("; rising at every step" if rises else "; NOT monotonic"),
+        "ours": ", ".join(f"x={r['x_over_b']:g}b: {r['max_tension_MPa']:.3f} MPa "
+                          f"(d={r['d_m'] * 100:.1f} cm, max {r['depth_mm']:.0f} mm deep)"
+                          for r in rows)
+                + ("; rising at every step" if rises else "; NOT monotonic"),
         "agree": rises}
     return p, fields
 
@@ -517,22 +518,25 @@ def plot_fields(path, rows, title):
 def make_figures(cfg, res, store, out):
     plt = _plt()
     written = []
-    if "ar" in res:
-        rows = res["ar"]["rows"]
+    if "ar" in res or "position" in res:
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        ar = np.array([r["AR"] for r in rows])
-        sm = np.array([r["max_tension_MPa"] for r in rows])
         ax = axes[0]
-        ax.plot(ar, sm, "o", label="BEM: max $\\sigma_1$")
-        xx = np.linspace(ar.min(), ar.max(), 100)
-        ax.plot(xx, np.polyval(res["ar"]["poly2_coef_MPa"], xx), "-",
-                label="2nd-order polynomial fit")
-        ax.plot(ar, [r["ref_2F_over_pi_d_MPa"] for r in rows], "k--", lw=0.8,
-                label="$2F/(\\pi d)$, d = distance of the loads")
-        ax.set_xlabel("aspect ratio AR")
-        ax.set_ylabel("maximum tensile stress (MPa)")
-        ax.set_title("(a) aspect ratio, F = 2e5 N, equal area")
-        ax.legend(fontsize=8)
+        if "ar" in res:
+            rows = res["ar"]["rows"]
+            ar = np.array([r["AR"] for r in rows])
+            sm = np.array([r["max_tension_MPa"] for r in rows])
+            ax.plot(ar, sm, "o", label="BEM: max $\\sigma_1$")
+            xx = np.linspace(ar.min(), ar.max(), 100)
+            ax.plot(xx, np.polyval(res["ar"]["poly2_coef_MPa"], xx), "-",
+                    label="2nd-order polynomial fit")
+            ax.plot(ar, [r["ref_2F_over_pi_d_MPa"] for r in rows], "k--", lw=0.8,
+                    label="$2F/(\\pi d)$, d = distance of the loads")
+            ax.set_xlabel("aspect ratio AR")
+            ax.set_ylabel("maximum tensile stress (MPa)")
+            ax.set_title("(a) aspect ratio, F = 2e5 N, equal area")
+            ax.legend(fontsize=8)
+        else:
+            ax.axis("off")
         ax = axes[1]
         if "position" in res:
             pr = res["position"]["rows"]
@@ -780,8 +784,8 @@ def main(argv=None):
         n_ok += ok == "yes"
         print(f"  [{tag[ok]}] {part}: {claim}")
         print(f"      ours: {ours}")
-    print(f"{n_ok} of {len(cl)} claims agree"
-          + (f", {sum(c[3] == 'partly' for c in cl)} partly" if any(c[3] == 'partly' for c in cl) else ""))
+    n_partly = sum(c[3] == "partly" for c in cl)
+    print(f"{n_ok} of {len(cl)} claims agree" + (f", {n_partly} partly" if n_partly else ""))
     print(f"wrote {out / 'single_particle.md'}, {out / 'single_particle.json'} and "
           + ", ".join(figs) + f" in {timing['total']:.1f} s")
     return 0

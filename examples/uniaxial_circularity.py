@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import shlex
@@ -442,7 +441,8 @@ def main(argv=None):
                  f"{r['max_imbalance_relative']:.1e} | {'yes' if r['all_quasistatic'] else '**no**'} |")
     L += ["", "## Claims", "", "| paper | ours | agree |", "|---|---|---|"]
     for c in claims:
-        L.append(f"| {c['claim']} | {c['ours']} | {c['agree'] if c['agree'] == 'yes' else '**' + c['agree'] + '**'} |")
+        verdict = c["agree"] if c["agree"] == "yes" else f"**{c['agree']}**"
+        L.append(f"| {c['claim']} | {c['ours']} | {verdict} |")
     L += ["", "## Time per stage (s; this machine, shared cores)", "",
           "| shape | DEM to quasi-static (steps, wall s) | BEM set-up (stress command: operators) | "
           "BEM set-up (library, again) | BEM per particle (ms, library) | stress command wall (incl. "
