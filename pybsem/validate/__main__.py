@@ -116,7 +116,8 @@ def measured_block(out="docs") -> str:
         rows = bz.read_csv(p)
         parts += ["", "### Brazilian disk: BEM and FEM (times in s, errors relative)", "",
                   _md_table(rows, ["method", "scheme", "load", "n_elements", "dof", "t_setup",
-                                   "t_points", "t_load", "t_total", "cpu_total", "load1",
+                                   "t_points", "t_load", "t_total", "cpu_total", "t_single",
+                                   "load1",
                                    "err_centre", "err_diameter"],
                             {"t_load": "{:.2e}", "load1": "{:.1f}", "err_centre": "{:.2e}",
                              "err_diameter": "{:.2e}"}),

@@ -19,7 +19,12 @@ BEM ``t_points``: the traction-to-stress operator at the evaluation points (cach
 set, built by the first ``stress()`` call). Per load case, ``t_load`` (BEM: a ``stress()``
 call with a new traction at the same points; FEM: load vector, solve, locating the points
 and the stress there). ``t_total = t_setup + t_points + t_load`` is one shape, one load,
-41 points: what figure 9(a) plots. ``load1``: the machine's 1-minute load average when the case started.
+41 points: what figure 9(a) plots. ``t_single`` / ``cpu_single``: the paper's timing, "assembling and solving the matrix
+with LU decomposition" for one load: for the BEM assembly + LU + one solve (building
+blocks of ``pybsem.bem``, without the solver's precomputed traction-to-displacement
+operator; plus ``t_points`` in ``t_single``, not in ``cpu_single``), for the FEM the same
+as ``t_total`` / ``cpu_total``.
+``load1``: the machine's 1-minute load average when the case started.
 ``cpu_total``: the process CPU time of the same work
 (all threads), less sensitive than wall time to other jobs on a shared machine. Each
 time is the minimum over 3 repeats for the smaller cases.
@@ -50,7 +55,7 @@ DEFAULT_FEM_SIZES = [0.04, 0.02, 0.01, 0.007, 0.005, 0.0035, 0.0025, 0.00175]
 QUICK_FEM_SIZES = [0.04, 0.02]
 
 FIELDS = ["method", "scheme", "load", "n_elements", "dof", "t_mesh", "t_setup", "t_points",
-          "t_load", "t_total", "cpu_total", "load1", "err_centre", "err_diameter", "sigma_xx_centre", "note"]
+          "t_load", "t_total", "cpu_total", "t_single", "cpu_single", "load1", "err_centre", "err_diameter", "sigma_xx_centre", "note"]
 
 
 def diameter_points(n: int = 41) -> tuple[np.ndarray, int]:
@@ -119,6 +124,23 @@ def _bem_once(n, kw, arc_nodes, pts, n_repeat=3):
     return solver, sig, t_setup, t_points, t_load, cpu
 
 
+def _bem_single_solve(solver):
+    """The paper's timing: assembly + LU + one solve for one load, without the solver's
+    precomputed traction-to-displacement operator (pybsem.bem building blocks). Returns
+    (wall, cpu)."""
+    from pybsem.bem import assembly, regularise
+
+    b = solver.boundary
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    sysm = assembly.assemble(b, solver.nu_kernel, solver.shear_modulus, solver.scheme)
+    reg = regularise.RegularisedSolver(sysm.A, sysm.B, sysm.points, b.midpoints,
+                                       solver.regularisation)
+    t = brazilian_traction(solver).reshape(-1)
+    reg.solve(sysm.B @ t)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
 _WARM = set()
 
 
@@ -144,6 +166,9 @@ def bem_case(n: int, scheme: str | None, arc_nodes: bool = True, repeats: int | 
         else:
             best = [min(a, b) for a, b in zip(best, (ts, tp, tl, cpu))]
     t_setup, t_points, t_load, cpu = best
+    singles = [_bem_single_solve(solver) for _ in range(repeats)]
+    t_single = min(x[0] for x in singles) + t_points
+    cpu_single = min(x[1] for x in singles)
     e0, ed = errors(sig, pts, ic)
     nodes_ok = arc_nodes and _has_arc_nodes(solver)
     ndof = 2 * len(getattr(solver, "displacement_nodes", solver.element_lengths))
@@ -154,7 +179,8 @@ def bem_case(n: int, scheme: str | None, arc_nodes: bool = True, repeats: int | 
         "load": "arc-nodes" if nodes_ok else "midpoint-selected",
         "n_elements": len(solver.element_lengths), "dof": ndof,
         "t_mesh": 0.0, "t_setup": t_setup, "t_points": t_points, "t_load": t_load,
-        "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "load1": load1,
+        "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "t_single": t_single,
+        "cpu_single": cpu_single, "load1": load1,
         "err_centre": e0, "err_diameter": ed, "sigma_xx_centre": float(sig[ic, 0]),
         "note": f"scheme={getattr(solver, 'scheme', scheme)}",
     }
@@ -202,7 +228,8 @@ def fem_case(h: float, solver: str = "auto", repeats: int | None = None) -> dict
         "method": "FEM", "scheme": f"P2-{f.method}", "load": "arc-nodes",
         "n_elements": f.n_elements, "dof": f.ndof, "t_mesh": t_mesh,
         "t_setup": t_setup, "t_points": t_points, "t_load": t_load,
-        "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "load1": load1,
+        "t_total": t_setup + t_points + t_load, "cpu_total": cpu,
+        "t_single": t_setup + t_points + t_load, "cpu_single": cpu, "load1": load1,
         "err_centre": e0, "err_diameter": ed,
         "sigma_xx_centre": float(sig[ic, 0]), "note": f"h={h:g} m, reaction={f.reaction:.1e} N/m",
     }
@@ -290,7 +317,7 @@ def read_csv(path):
     with open(path) as fh:
         for r in csv.DictReader(fh):
             for k in FIELDS:
-                if k in ("method", "scheme", "load", "note"):
+                if k in ("method", "scheme", "load", "note") or k not in r:
                     continue
                 r[k] = float(r[k]) if k not in ("n_elements", "dof") else int(float(r[k]))
             rows.append(r)
@@ -386,6 +413,7 @@ def summary_lines(rows) -> list[str]:
     for err_key, time_key, mode in (("err_centre", "t_total", "envelope"),
                                     ("err_centre", "cpu_total", "envelope"),
                                     ("err_centre", "cpu_total", "fit"),
+                                    ("err_centre", "t_single", "fit"),
                                     ("err_diameter", "t_total", "envelope"),
                                     ("err_diameter", "cpu_total", "fit")):
         for scheme, pairs in speed_ratios(rows, err_key, time_key, mode=mode).items():
