@@ -64,10 +64,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="small sweep, CSV only (for tests)")
 
     s = sub.add_parser("stability", help="the stability matrix (BEM half)")
-    s.add_argument("--part", choices=["bem"], default="bem")
+    s.add_argument("--part", choices=["bem", "dem", "all"], default="bem",
+                   help="bem: pybsem/validate/stability_bem.py; dem: stability_dem.py (the "
+                        "DEM half, its own cases); all: both")
     s.add_argument("--cases", type=_strs, default=None,
-                   help="subset of cases (aspect,sphero,uncapped,approach,contact,few,"
-                        "imbalance,cond,precision); the CSV keeps the other cases' rows")
+                   help="subset of cases of the chosen part (bem: aspect,sphero,uncapped,"
+                        "approach,contact,few,imbalance,cond,precision; the CSV keeps the "
+                        "other cases' rows)")
     s.add_argument("--out", default="docs")
     s.add_argument("--quick", action="store_true")
 
@@ -201,9 +204,16 @@ def main(argv=None) -> int:
                          quick=args.quick)
         return 0
     if args.cmd == "stability":
-        from . import stability_bem
+        if args.part in ("bem", "all"):
+            from . import stability_bem
 
-        stability_bem.run(out=args.out, quick=args.quick, cases=args.cases)
+            stability_bem.run(out=args.out, quick=args.quick,
+                              cases=args.cases if args.part == "bem" else None)
+        if args.part in ("dem", "all"):
+            from . import stability_dem
+
+            stability_dem.run(out=args.out, quick=args.quick,
+                              cases=args.cases if args.part == "dem" else None)
         return 0
     if args.cmd == "all":
         run_all(out=args.out, quick=args.quick, stability=not args.skip_stability)
