@@ -34,7 +34,7 @@ constexpr double DEFAULT_DT_SAFETY = 0.2;
 
 PairBsem::PairBsem(LAMMPS *lmp) :
     Pair(lmp), safety(DEFAULT_DT_SAFETY), fshape(nullptr), history(nullptr), n_extreme(0),
-    worst_ratio(0.0), records_at(-1)
+    worst_ratio(0.0), records_at(-1), records_hash(0)
 {
   single_enable = 0;
   restartinfo = 1;
@@ -109,6 +109,9 @@ void PairBsem::settings(int narg, char **arg)
   }
   claw = law;
   safety = s;
+  // a new law (pair_style bsem again keeps this instance): the records are not of it
+  records.clear();
+  records_at = -1;
 }
 
 /* pair_coeff * *  (one material) */
@@ -210,6 +213,39 @@ void PairBsem::report_extremes()
 }
 
 void PairBsem::finish() {}
+
+namespace {
+inline unsigned long long mix64(unsigned long long z)
+{
+  // splitmix64's finaliser
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+inline unsigned long long bits(double v)
+{
+  unsigned long long u;
+  std::memcpy(&u, &v, sizeof u);
+  return u;
+}
+}    // namespace
+
+/* XOR over this rank's local atoms of a hash of (id, x, y, theta): independent of the atom
+   order, exact (bit patterns), O(nlocal). */
+unsigned long long PairBsem::state_hash() const
+{
+  const double *th = fshape ? fshape->theta_vector() : nullptr;
+  unsigned long long h = mix64((unsigned long long) atom->nlocal);
+  for (int i = 0; i < atom->nlocal; i++) {
+    unsigned long long z = mix64((unsigned long long) atom->tag[i]);
+    z = mix64(z ^ bits(atom->x[i][0]));
+    z = mix64(z ^ bits(atom->x[i][1]));
+    if (th) z = mix64(z ^ bits(th[i]));
+    h ^= z;
+  }
+  return h;
+}
 
 void PairBsem::build_vertex_cache()
 {
@@ -398,6 +434,7 @@ void PairBsem::compute(int eflag, int vflag)
 
   if (hist)
     for (int i = 0; i < nlocal; i++) history->end_step(i, 1.0);
+  records_hash = state_hash();
 }
 
 void PairBsem::write_restart(FILE *fp)

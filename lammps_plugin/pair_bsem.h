@@ -48,6 +48,10 @@ class PairBsem : public Pair {
   const std::vector<ContactRecord> &contact_records() const { return records; }
   // the timestep of that evaluation (-1 before the first)
   bigint records_step() const { return records_at; }
+  // a hash of this rank's particles (ids, x, y, theta) at that evaluation, and now: they
+  // differ when the particles were moved, added or removed since (displace_atoms, set, ...)
+  unsigned long long records_state() const { return records_hash; }
+  unsigned long long state_hash() const;
   FixBsemShape *shape_fix() const { return fshape; }
   // over the current run: contacts with delta > min(a1, a2) (this rank), largest delta/a
   bigint extreme_count() const { return n_extreme; }
@@ -70,6 +74,7 @@ class PairBsem : public Pair {
   bigint n_extreme;
   double worst_ratio;
   bigint records_at;
+  unsigned long long records_hash;
 
   void allocate();
   void build_vertex_cache();

@@ -4,6 +4,7 @@
 #include "contact_record.h"
 #include "fix_bsem_quasistatic.h"
 #include "fix_bsem_shape.h"
+#include "pair_bsem.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -113,6 +114,17 @@ std::string LAMMPS_NS::write_bsem_contact_dump(LAMMPS *lmp, const std::string &f
     if (src.step != step)
       error->all(FLERR, "write_contact_dump: the contact records of {} are from step {}, the "
                         "current step is {}: run 0 first", src.name, src.step, step);
+  }
+
+  // ... and of the current positions (same step, but moved by displace_atoms, set, ...)
+  {
+    PairBsem *pair = bsem_pair(lmp, caller);
+    int moved = pair->state_hash() != pair->records_state() ? 1 : 0, any = 0;
+    MPI_Allreduce(&moved, &any, 1, MPI_INT, MPI_MAX, lmp->world);
+    if (any)
+      error->all(FLERR, "write_contact_dump: the particles were moved, added or removed since "
+                        "the force evaluation of step {} (displace_atoms, set, create_atoms, "
+                        "...): the contact records are stale; run 0 first", step);
   }
 
   // the criteria: from fix bsem/quasistatic if there is one, else the defaults for all atoms

@@ -65,6 +65,13 @@ CASES = [
      "force threshold must be > 0"),
     ("qs_no_pair", base() + "fix q all bsem/quasistatic every 10\nfix move all bsem/nve2d\nrun 0\n",
      "fix bsem/quasistatic requires pair_style bsem"),
+    # fix bsem/nve2d
+    ("nve2d_viscous_negative", base() + physics() + "fix v2 all bsem/nve2d damp_viscous -1\n",
+     "damp_viscous must be a finite rate >= 0 (1/s), got -1"),
+    ("nve2d_viscous_no_value", base() + physics() + "fix v2 all bsem/nve2d damp_viscous\n",
+     "keyword damp_viscous needs a value"),
+    ("nve2d_bad_keyword", base() + physics() + "fix v2 all bsem/nve2d drag 1\n",
+     "unknown keyword drag (known: damp_local damp_viscous)"),
     # write_contact_dump
     ("dump_no_file", base() + physics() + "run 0\nwrite_contact_dump\n",
      "Illegal write_contact_dump command: expected 'write_contact_dump FILE'"),
@@ -74,6 +81,18 @@ CASES = [
      "fix w bsem/wall has no contact records yet (no force evaluation since it was defined): run 0 first"),
     ("dump_before_run", base() + physics() + "write_contact_dump a.dump\n",
      "pair bsem has no contact records yet (no force evaluation since it was defined): run 0 first"),
+    # stale records: a new pair style, another step, moved particles (PairBsem::records_step()
+    # and the state hash of its last evaluation)
+    ("dump_pair_redefined", base() + physics() + "run 0\npair_style bsem kn 1e7\npair_coeff * *\n"
+     "write_contact_dump a.dump\n",
+     "pair bsem has no contact records yet (no force evaluation since it was defined): run 0 first"),
+    ("dump_stale_step", base() + physics() + "run 0\nreset_timestep 50\nwrite_contact_dump a.dump\n",
+     "the contact records of pair bsem are from step 0, the current step is 50: run 0 first"),
+    ("dump_moved", base() + physics() + "run 0\ndisplace_atoms all move 0.001 0 0 units box\n"
+     "write_contact_dump a.dump\n",
+     "the particles were moved, added or removed since the force evaluation of step 0"),
+    ("dump_turned", base() + physics() + "run 0\nset atom 1 d_theta 0.3\nwrite_contact_dump a.dump\n",
+     "the contact records are stale; run 0 first"),
     ("dump_bad_dir", base() + physics() + "run 0\nwrite_contact_dump no/such/dir/a.dump\n",
      "write_contact_dump: cannot open no/such/dir/a.dump.tmp"),
     ("dump_no_shape", header((-0.1, 0.1, -0.1, 0.1)) + "write_contact_dump a.dump\n",

@@ -571,13 +571,13 @@ def brick_scene(nx=10, ny=6, ov=3e-5, twist=0.03, seed=4):
 
 
 def test_two_ranks_match_the_reference(lmp, tmp_path):
-    """The brick packing squeezed by the bar (friction, dashpot, local damping, walls, the
-    damped bar) on 2 ranks (the box cut at mid-width, contacts across the cut), against
+    """The brick packing squeezed by the bar (friction, dashpot, local damping, viscous drag,
+    walls, the damped bar) on 2 ranks (the box cut at mid-width, contacts across the cut), against
     the reference from the same start over 400 steps."""
     write_shapes(tmp_path)
     parts, fix, box = brick_scene()
     n = 400
-    body = fix + f"""fix move all bsem/nve2d damp_local 0.3
+    body = fix + f"""fix move all bsem/nve2d damp_local 0.3 damp_viscous 50
 run 0
 write_contact_dump c0.dump
 run {n // 2} pre no post no
@@ -591,7 +591,8 @@ write_contact_dump c2.dump
     assert "2 by 1 by 1 MPI processor grid" in r.output
     d0 = read_dump(tmp_path / "c0.dump")
     sc = dem.Scene.from_dump(d0, bar=dict(mass=0.5, force=-3000.0, damping=2000.0),
-                             damp_local=0.3, damp_normal=0.2, dt=1e-5, backend="numba")
+                             damp_local=0.3, damp_normal=0.2, damp_viscous=50.0, dt=1e-5,
+                             backend="numba")
     sc.setup()
     compare_rows(d0.contacts, sc.result().contacts, what="c0")
     for name in ("c1.dump", "c2.dump"):
@@ -612,3 +613,30 @@ write_contact_dump c2.dump
     assert len(keys) - len(set(keys)) >= 10
     assert {-1, -2, -3, -5} <= set(C["partner"][C["partner"] < 0])
     assert abs(C["fx"][C["partner"] == -3]).max() > 1.0    # friction on the floor
+
+
+# ------------------------------------------------------------------------------------------
+# 5. fix bsem/nve2d damp_viscous (contract section 5)
+# ------------------------------------------------------------------------------------------
+
+def test_damp_viscous_free_particle_closed_form(lmp, tmp_path):
+    """No contact: each half-kick is v += dt/2 (-gamma m v)/m with v before it, so one step
+    gives v1 = v0 (1 - gamma dt/2)^2, x1 = x0 + dt v0 (1 - gamma dt/2); the same for omega;
+    atom->f and atom->torque stay 0."""
+    write_shapes(tmp_path)
+    g, dt, n = 50.0, 1e-5, 7
+    parts = [(SQUARE, np.array([0.0, 0.0]), 0.2), (DISK, np.array([0.3, 0.0]), 0.0)]
+    vel = [(0.3, -0.2, 5.0), (-0.1, 0.4, -3.0)]
+    body = (f"fix move all bsem/nve2d damp_local 0.7 damp_viscous {g!r}\nrun {n}\n"
+            "write_contact_dump c.dump\n")
+    lmp.run(lammps_input(parts, (-0.5, 0.5, -0.5, 0.5), vel=vel, dt=dt, body=body), tmp_path).check()
+    P = read_dump(tmp_path / "c.dump").particles
+    c = 1 - 0.5 * g * dt
+    for k, (vx, vy, w) in enumerate(vel):
+        assert P["vx"][k] == pytest.approx(vx * c ** (2 * n), rel=1e-13)
+        assert P["vy"][k] == pytest.approx(vy * c ** (2 * n), rel=1e-13)
+        assert P["omega"][k] == pytest.approx(w * c ** (2 * n), rel=1e-13)
+        drift = dt * sum(c ** (2 * j + 1) for j in range(n))
+        assert P["x"][k] == pytest.approx(parts[k][1][0] + vx * drift, rel=1e-13, abs=1e-15)
+        assert P["theta"][k] == pytest.approx(parts[k][2] + w * drift, rel=1e-13, abs=1e-15)
+    assert np.all(P["fx"] == 0) and np.all(P["fy"] == 0) and np.all(P["torque"] == 0)
