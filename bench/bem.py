@@ -83,7 +83,7 @@ def matmul_rate(n, repeats):
     a = np.random.default_rng(0).random((n, n))
     b = np.random.default_rng(1).random((n, n))
     a @ b
-    med(lambda: a @ b, max(repeats, 5), key="mm")
+    med(lambda: a @ b, max(repeats, 10), key="mm")
     return 2.0 * n ** 3 / BEST["mm"]
 
 

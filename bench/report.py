@@ -12,6 +12,7 @@ import json
 import math
 import os
 import re
+import statistics
 
 import numpy as np
 
@@ -47,8 +48,8 @@ def loads(runs):
 
 
 def dem_table(d):
-    out = ["| N | ranks | steps | ours (M particle-steps/s) | theirs | **ours/theirs** | ours Pair/Neigh/Comm/Modify % | theirs Pair/Neigh/Comm/Modify % | neighbour pairs per particle (ours, theirs) | runs ok (ours, theirs) | load (1 min) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| N | ranks | steps | ours M particle-steps/s (wall) | theirs (wall) | **ours/theirs (wall)** | ours per CPU-s (all ranks) | theirs per CPU-s | **ours/theirs (CPU)** | CPU share (ours, theirs) | ours Pair/Neigh/Comm/Modify % | theirs Pair/Neigh/Comm/Modify % | contacts per particle (ours) | neighbour pairs per particle (ours, theirs) | runs ok | load (1 min) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in d["rows"]:
         o, t = r["ours"], r["theirs"]
 
@@ -59,16 +60,22 @@ def dem_table(d):
 
         def npp(x):
             return fmt(x["neighbors"] / r["N"], ".2f") if x.get("neighbors") else "-"
+        c = r.get("contacts") or {}
+        cpu = lambda x: fmt((x.get("pss_cpu_median") or float("nan")) / 1e6 / r["ranks"])  # noqa
+        share = lambda x: fmt(100 * (x.get("cpu_frac_median") or float("nan")), ".0f")  # noqa
         out.append(f"| {r['N']} | {r['ranks']} | {r['steps']} | {fmt(o.get('pss_median', 0) / 1e6)} | "
                    f"{fmt(t.get('pss_median', 0) / 1e6)} | **{fmt(r.get('ratio_median'), '.2f')}** | "
-                   f"{br(o)} | {br(t)} | {npp(o)}, {npp(t)} | {o['n_ok']}/{len(o['runs'])}, "
-                   f"{t['n_ok']}/{len(t['runs'])} | {loads(o['runs'] + t['runs'])} |")
+                   f"{cpu(o)} | {cpu(t)} | **{fmt(r.get('ratio_cpu_median'), '.2f')}** | "
+                   f"{share(o)}%, {share(t)}% | "
+                   f"{br(o)} | {br(t)} | {fmt(c.get('pp_per_particle'), '.2f')} | {npp(o)}, {npp(t)} | "
+                   f"{o['n_ok']}/{len(o['runs'])}, {t['n_ok']}/{len(t['runs'])} | "
+                   f"{loads(o['runs'] + t['runs'])} |")
     return "\n".join(out)
 
 
 def dem_scale_table(rows_all):
-    out = ["| style | ranks | N range | time per step ~ N^k: k | peak memory (1 rank) ~ N^k: k | time per step at largest N | peak RSS at largest N |",
-           "|---|---|---|---|---|---|---|"]
+    out = ["| style | ranks | N range | time per step ~ N^k: k | peak RSS (1 rank) ~ N^k: k | LAMMPS memory estimate ~ N^k: k | time per step at largest N | peak RSS at largest N |",
+           "|---|---|---|---|---|---|---|---|"]
     fits = {}
     for style in ("ours", "theirs"):
         for nr in (1, 2):
@@ -79,12 +86,18 @@ def dem_scale_table(rows_all):
             N = [r["N"] for r in rows]
             t = [r[style].get("s_per_step_median") or (r["N"] / r[style]["pss_median"])
                  for r in rows]
+            tc = [r["N"] / r[style]["pss_cpu_median"] if r[style].get("pss_cpu_median")
+                  else float("nan") for r in rows]
             mem = [r[style].get("maxrss_mb") for r in rows]
             kt = fit_exponent(N, t)
+            kc = fit_exponent(N, tc)
             km = fit_exponent(N, [m if m else float("nan") for m in mem]) if nr == 1 else None
+            lm = [r[style].get("mem_mb_max") or float("nan") for r in rows]
+            kl = fit_exponent(N, lm)
             fits[(style, nr)] = (N, t, mem, kt, km)
-            out.append(f"| {style} | {nr} | {N[0]}-{N[-1]} | {fmt(kt, '.2f')} | "
-                       f"{fmt(km, '.2f') if km is not None else '-'} | {fmt(t[-1] * 1e3, '.3g')} ms | "
+            out.append(f"| {style} | {nr} | {N[0]}-{N[-1]} | {fmt(kt, '.2f')} (CPU time: {fmt(kc, '.2f')}) | "
+                       f"{fmt(km, '.2f') if km is not None else '-'} | {fmt(kl, '.2f')} | "
+                       f"{fmt(t[-1] * 1e3, '.3g')} ms | "
                        f"{fmt(mem[-1], '.0f') + ' MB' if mem[-1] else '-'} |")
     return "\n".join(out), fits
 
@@ -133,7 +146,7 @@ def bem_tables(b):
                   f"{d['per_particle_s']*1e6:.0f} us | {d['linear_map_s']*1e6:.1f} us |")
     peak = max(b["matmul_flops"].values())
     mm = ", ".join(f"{n}: {v/1e9:.1f}" for n, v in b["matmul_flops"].items())
-    t3 = [f"numpy matmul (n x n, best of 5, {b['threads']} thread(s)), GFLOP/s: {mm}; the "
+    t3 = [f"numpy matmul (n x n, best of 10, {b['threads']} thread(s)), GFLOP/s: {mm}; the "
           f"practical limit taken as the best, {peak/1e9:.1f} GFLOP/s.\n",
           "| elements N | LU (2/3 n^3) | X = LU solve of 2N right-hand sides | Sm @ XP (operator, 200 points) |",
           "|---|---|---|---|"]
@@ -177,13 +190,26 @@ def stress_table(s):
     octs = [r for r in s["rows"] if r["set"].startswith("octagon")]
     octs.sort(key=lambda r: r["r1"]["particles"])
     P = [r["r1"]["particles"] for r in octs]
-    kt = fit_exponent(P, [r["r1"]["total_s"] for r in octs])
-    kp = fit_exponent(P, [max(r["r1"]["particles_s"], 0.05) for r in octs])
-    km = fit_exponent(P, [r["r1"]["maxrss_mb"] or float("nan") for r in octs])
-    out.append("")
-    out.append(f"Octagon sets, 1 rank: total time ~ P^{kt:.2f}, the particles phase ~ P^{kp:.2f}, "
-               f"peak memory ~ P^{km:.2f} (P = {P[0]}..{P[-1]} particles; the set-up of the one "
-               "shape is a constant).")
+    # marginal cost per particle: total = a + b P (least squares), per rank count
+    for nr in (1, 2):
+        tt = [r[f"r{nr}"]["total_s"] for r in octs]
+        wr = [statistics.median(x["writing_s"] for x in r[f"r{nr}"]["runs"]) for r in octs]
+        b, a0 = np.polyfit(P, tt, 1)
+        bw, _ = np.polyfit(P, wr, 1)
+        bp, _ = np.polyfit(P, [r[f"r{nr}"]["particles_s"] for r in octs], 1)
+        out.append(f"{nr} rank(s), octagon sets: total = {a0:.2f} s + {b*1e3:.2f} ms x P "
+                   f"(marginal throughput {1/b:.0f} particles/s); of the marginal cost, HDF5 "
+                   f"writing {bw*1e3:.2f} ms and the BEM particles phase {bp*1e3:.2f} ms per "
+                   "particle.\n")
+    tt = [r["r1"]["total_s"] for r in octs]
+    rss = [r["r1"]["maxrss_mb"] or float("nan") for r in octs]
+    kt = fit_exponent(P[-2:], tt[-2:])
+    bm, am = np.polyfit(P, rss, 1)
+    km = fit_exponent(P[-2:], [x - am for x in rss[-2:]])
+    out.append(f"Growth, 1 rank: total time ~ P^{kt:.2f} between the two largest sets "
+               f"({P[-2]} and {P[-1]} particles; below ~500 particles the constant per-shape "
+               f"set-up dominates); peak memory = {am:.0f} MB + {bm * 1e3:.0f} kB x P "
+               f"(the part above the constant ~ P^{km:.2f}).")
     return "\n".join(out), (P, [r["r1"]["total_s"] for r in octs],
                             [r["r2"]["total_s"] for r in octs])
 
@@ -194,7 +220,7 @@ def machine_block(m):
     return "```\n" + m.strip() + "\n```"
 
 
-def plots(dem, fits, bem, stress_pts, figdir):
+def plots(dem, fits, bem, stress_pts, figdir, extra_rows=None, prof=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -202,23 +228,32 @@ def plots(dem, fits, bem, stress_pts, figdir):
     made = []
     if dem:
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        allrows = dem["rows"] + (extra_rows or [])
         for nr, ls in ((1, "-"), (2, "--")):
-            rows = [r for r in dem["rows"] if r["ranks"] == nr]
+            rows = sorted([r for r in allrows if r["ranks"] == nr], key=lambda r: r["N"])
             N = [r["N"] for r in rows]
             for st, c in (("ours", "C0"), ("theirs", "C1")):
-                ax[0].plot(N, [r[st].get("pss_median", float("nan")) / 1e6 for r in rows],
+                ax[0].plot(N, [(r[st].get("pss_cpu_median") or float("nan")) / 1e6 / nr
+                               for r in rows],
                            ls, color=c, marker="o", label=f"{st}, {nr} rank(s)")
             ax[1].plot(N, [r.get("ratio_median") or float("nan") for r in rows], ls, marker="o",
-                       color="k", label=f"{nr} rank(s)")
+                       color="k", label=f"wall clock, {nr} rank(s)")
+            ax[1].plot(N, [r.get("ratio_cpu_median") or float("nan") for r in rows], ls,
+                       marker="s", color="C2", label=f"per CPU-second, {nr} rank(s)")
+        if prof and prof.get("ratio_ir_theirs_over_ours"):
+            ax[1].axhline(prof["ratio_ir_theirs_over_ours"], color="C3", lw=1.2, ls=":",
+                          label=f"instructions (callgrind, N = {prof['ours']['N']})")
         for a in ax:
             a.set_xscale("log")
             a.set_xlabel("N particles")
             a.grid(alpha=0.3)
-        ax[0].set_ylabel("M particle-steps / s (median)")
+        ax[0].set_ylabel("M particle-steps per CPU-second, all ranks (median)")
+        ax[0].set_ylim(bottom=0)
         ax[0].legend(fontsize=8)
         ax[1].axhline(1, color="grey", lw=0.8)
+        ax[1].set_ylim(bottom=0)
         ax[1].set_ylabel("ours / theirs (median of interleaved pairs)")
-        ax[1].legend(fontsize=8)
+        ax[1].legend(fontsize=7)
         fig.suptitle("pair bsem vs body/rounded/polygon, compression scene (shared 2-core machine)",
                      fontsize=10)
         fig.tight_layout()
@@ -322,7 +357,7 @@ def main(argv=None):
     blocks["stress"] = st
     blocks["machine"] = machine_block(env.get("text"))
     replace_blocks(a.doc, blocks)
-    for p in plots(dem, fits, bem, spts, a.figures):
+    for p in plots(dem, fits, bem, spts, a.figures, scale["rows"] if scale else None, prof):
         print(f"wrote {p}")
     print(f"updated {a.doc}")
 
