@@ -169,6 +169,6 @@ def test_command_writes_the_section_and_figure(tmp_path):
     assert "## DEM" in text and "A vertex crossing a corner" in text
     assert "inside the core of particle" in text
     assert (tmp_path / "figures" / "stability_dem_corner.png").stat().st_size > 10000
-    assert (tmp_path / "figures" / "stability_dem.csv").exists()
+    assert (tmp_path / "figures" / "stability_dem_rows.csv").exists()
     with pytest.raises(ValueError, match="unknown DEM stability cases"):
         S.run(out=str(tmp_path), cases=["nope"])

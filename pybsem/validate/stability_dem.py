@@ -1,7 +1,7 @@
 """The DEM half of the stability matrix (issue 5): ``python -m pybsem.validate stability
 --part dem`` measures every case on the LAMMPS plugin (through ``pybsem.lammps_plugin``,
 so ``BSEM_PLUGIN`` or the installed plugin) and on the reference DEM (``pybsem.dem``),
-writes ``OUT/figures/stability_dem.csv``, the figures ``OUT/figures/stability_dem_*.png``
+writes ``OUT/figures/stability_dem_rows.csv``, the figures ``OUT/figures/stability_dem_*.png``
 and the ``## DEM`` section of ``OUT/stability.md`` (only that section is replaced).
 
 Cases (``--cases``, comma separated; default all):
@@ -63,7 +63,7 @@ class SimError(RuntimeError):
 def _clean(msg):
     msg = str(msg).strip()
     msg = re.sub(r"^ERROR( on proc \d+)?: ", "", msg)
-    msg = re.sub(r" \(/[^)]*\.cpp:\d+\)", "", msg)
+    msg = re.sub(r"\s*\([^()]*\.cpp:\d+\)", "", msg)
     return msg.splitlines()[0] if msg else msg
 
 
@@ -1056,15 +1056,20 @@ def figures(results, figdir):
         out.append(p)
     if "dt" in by and by["dt"].get("curves"):
         r = by["dt"]
-        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        fig, ax = plt.subplots(figsize=(7, 4.8))
+        labels = sorted({c["label"] for c in r["curves"]}, key=lambda l: [x["label"] for x in r["curves"]].index(l))
+        colors = dict(zip(labels, ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")))
         for c in r["curves"]:
-            mk = "o" if c["code"] == "plugin" else "x"
-            ls = "-" if c["code"] == "plugin" else "--"
-            ax.loglog(c["dts"], c["err"], marker=mk, ls=ls,
+            plug = c["code"] == "plugin"
+            ax.loglog(c["dts"], c["err"], marker="o" if plug else "x", ls="-" if plug else "--",
+                      color=colors[c["label"]], ms=7 if plug else 6, lw=2.2 if plug else 1.0,
                       label=f"{c['code']}: {c['label']} ({c['measure']})")
         d = np.array(r["dts"])
-        ax.loglog(d, 1e-2 * (d / d[0]) ** 2, color="0.7", lw=0.8, label="slope 2")
-        ax.loglog(d, 3e-2 * (d / d[0]), color="0.7", lw=0.8, ls=":", label="slope 1")
+        ax.loglog(d, 1e-2 * (d / d[0]) ** 2, color="0.6", lw=0.8, label="slope 2")
+        ax.loglog(d, 3e-2 * (d / d[0]), color="0.6", lw=0.8, ls=":", label="slope 1")
+        from matplotlib.ticker import NullFormatter
+
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("dt (s)")
         ax.set_ylabel("relative error after the collision")
         ax.legend(fontsize=7)
@@ -1077,7 +1082,7 @@ def figures(results, figdir):
 
 
 def run(out="docs", quick=False, cases=None, log=print, isolate=True, timeout=900):
-    """Measure the cases, write OUT/figures/stability_dem.csv, the figures, and the ## DEM
+    """Measure the cases, write OUT/figures/stability_dem_rows.csv, the figures, and the ## DEM
     section of OUT/stability.md. Returns the list of case results."""
     cases = list(cases or CASES)
     unknown = set(cases) - set(CASES)
@@ -1099,7 +1104,7 @@ def run(out="docs", quick=False, cases=None, log=print, isolate=True, timeout=90
         log(f"stability dem: {name} done in {r['seconds']:.1f} s" +
             (f" FAILED: {r['failed']}" if r.get("failed") else ""))
         results.append(r)
-    write_csv(os.path.join(figdir, "stability_dem.csv"), results)
+    write_csv(os.path.join(figdir, "stability_dem_rows.csv"), results)
     figs = figures(results, figdir)
     section = markdown(results, figs, out, plugin_missing=missing)
     write_section(os.path.join(out, "stability.md"), section)
@@ -1134,8 +1139,18 @@ def _table(rows, cols, fmt=None, heads=None):
 
 
 def _short(msg, n=150):
-    msg = re.sub(r" \(/[^)]*\.cpp:\d+\)", "", str(msg))
+    msg = re.sub(r"\s*\([^()]*\.cpp:\d+\)", "", str(msg))
     return msg if len(msg) <= n else msg[:n - 3] + "..."
+
+
+def _merge(pairs):
+    """[(code, text)] -> texts, 'plugin and reference: text' where the codes agree."""
+    out, seen = [], {}
+    for code, text in pairs:
+        seen.setdefault(text, []).append(code)
+    for text, cs in seen.items():
+        out.append(f"{' and '.join(cs)}, {text}")
+    return out
 
 
 def _md_kn(r):
@@ -1171,11 +1186,9 @@ def _md_kn(r):
     out.append("")
     for c, m in msgs.items():
         out.append(f"- {c}: `{_short(m, 400)}`")
-    lines = []
-    for s in summ:
-        lines.append(f"{s['code']}, {s['scene']}: guard refuses from kn = {_g(s['refused'])}; "
+    lines = _merge([(s["code"], f"{s['scene']}: the guard refuses from kn = {_g(s['refused'])}; "
                      f"unguarded, the energy error exceeds 5 % from kn = {_g(s['bad'])} and "
-                     f"the energy multiplies (x > 2) from kn = {_g(s['blow'])}")
+                     f"the energy multiplies (x > 2) from kn = {_g(s['blow'])}") for s in summ])
     ok = all(s["refused"] is not None and (s["bad"] is None or s["refused"] <= s["bad"])
              for s in summ)
     return "\n".join(out), "; ".join(lines), ("ok: the guard refuses first" if ok else
@@ -1192,7 +1205,8 @@ def _md_dt(r):
                    "energy_errors": "energy error"})]
     out.append("")
     out.append("![error against dt](figures/stability_dem_dt.png)")
-    summ = "; ".join(f"{x['code']} {x['collision']}: order {x['order']:.2f}" for x in rows)
+    summ = "; ".join(_merge([(x["code"], f"{x['collision']}: order {x['order']:.2f}")
+                             for x in rows]))
     el = [x["order"] for x in rows if "elastic" in x["collision"]]
     dm = [x["order"] for x in rows if "damp" in x["collision"]]
     ok = all(1.8 < o < 2.2 for o in el) and all(0.8 < o < 1.4 for o in dm)
@@ -1215,13 +1229,17 @@ def _md_mass(r):
     lines, silent = [], []
     for x in rows:
         if x["factor"] == "summary":
-            lines.append(f"{x['scene']}, {x['code']}: {x['outcome']} (linearised "
-                         f"prediction {x['predicted']:.3f}, guard 0.2)")
+            lines.append((x["code"], f"{x['scene']}: {x['outcome']} (linearised "
+                          f"prediction {x['predicted']:.3f}, guard 0.2)"))
+    lines = _merge(lines)
     for x in det:
         if x["outcome"] == "unstable" and x["v_growth"] > 1e6:
             silent.append(f"{x['code']} {x['scene']} at f = {x['factor']}: |v| x {x['v_growth']:.2g}"
                           " with no error")
-    verdict = "ok at the guard's dt (margin >= 2.4)"
+    preds = [x["predicted"] for x in rows if x["factor"] == "summary"]
+    stable_guard = all(x["outcome"] == "stable" for x in det if x["factor"] == 0.2)
+    verdict = (f"ok at the guard's dt (margin {min(preds) / 0.2:.2g} or more)" if stable_guard
+               else "**unstable at the guard's dt**")
     if silent:
         verdict += "; above it (dt_safety raised) **silent growth in " + \
             ", ".join(sorted({s.split(' at ')[0] for s in silent})) + "** (fix 2)"
@@ -1287,9 +1305,9 @@ def _md_overlap(r):
             first_warn.setdefault(x["code"], x["delta_a"])
         if x["outcome"] == "error":
             first_err.setdefault(x["code"], x["delta_a"])
-    summ = "; ".join(f"{c}: exact kn delta up to the core, warning from delta/a = "
-                     f"{first_warn.get(c)}, the core error from {first_err.get(c)}"
-                     for c in sorted({x['code'] for x in r['rows']}))
+    summ = "; ".join(_merge([(c, f"exact kn delta up to the core, the warning from delta/a = "
+                                 f"{first_warn.get(c)}, the core error from {first_err.get(c)}")
+                             for c in sorted({x['code'] for x in r['rows']})]))
     verdict = "ok: warning, then the documented error; no NaN" if not nan else "**NaN**"
     return "\n".join(out), summ, verdict
 
@@ -1327,9 +1345,18 @@ def _md_qs(r):
     rows = r["rows"]
     out = [_table(rows, ["code", "damp_local", "damp_normal", "drag", "steps", "wall_s"],
                   {"wall_s": "{:.1f}"}, {"wall_s": "wall time (s)"})]
-    summ = "; ".join(f"{x['code'].split(' ')[0]} {x['damp_local']:g}/{x['damp_normal']:g}/"
-                     f"{x['drag'].split()[1]}: {x['steps']}" for x in rows)
-    verdict = "as documented (rattlers need the drag)" if rows else "not run"
+    parts = []
+    for code in dict.fromkeys(x["code"] for x in rows):
+        rs = [x for x in rows if x["code"] == code]
+        parts.append(f"{code.split(' ')[0]}: " + ", ".join(
+            f"{x['damp_local']:g}/{x['damp_normal']:g}/{x['drag'].split()[1]} "
+            f"{str(x['steps']).replace(' (', ' in ').rstrip(')')}" for x in rs))
+    summ = "damp_local/damp_normal/damp_viscous -> steps; " + "; ".join(parts)
+    nodrag = [x for x in rows if x["drag"].split()[1] == "0" and str(x["steps"]).startswith("no")]
+    err = [x for x in rows if str(x["steps"]).startswith("error")]
+    verdict = ("**error**" if err else
+               "ok; without damp_viscous not always reached (particles without contacts keep "
+               "moving, `reference-dem.md`)" if nodrag else "ok") if rows else "not run"
     return "\n".join(out), summ, verdict
 
 
@@ -1424,7 +1451,7 @@ def markdown(results, figs, out="docs", plugin_missing=None):
     parts = [SECTION + " (LAMMPS plugin and `pybsem.dem`)", "",
              "Measured by `PYTHONPATH=. python -m pybsem.validate stability --part dem --out docs` "
              "(`pybsem/validate/stability_dem.py`; set `BSEM_PLUGIN` to measure another build); "
-             "every row is in `docs/figures/stability_dem.csv`, and `tests/test_stability_dem.py` "
+             "every row is in `docs/figures/stability_dem_rows.csv`, and `tests/test_stability_dem.py` "
              "asserts each case at a smaller size. Each case runs in its own process with a "
              "timeout, so a crash or a hang would be recorded as such. The plugin is driven "
              "through the `lammps` Python module (`pybsem.lammps_plugin.open_lammps`), the "
@@ -1462,44 +1489,51 @@ def markdown(results, figs, out="docs", plugin_missing=None):
 FIXES = """
 1. **A per-step displacement check** (`lammps_plugin/fix_bsem_nve2d.cpp`, and
    `pybsem/dem/scene.py` `Scene.step` for the reference; contract section 6). Neither code
-   notices a particle that moves too far in one step. Two octagons closing at v dt = 300 a
-   (30 cm per step) pass through each other without a message, and two disks (no core, so no
-   core error) pass through each other from v dt = 0.5 a with only the overlap warning. The
-   'kn too small' message names the wrong knob: at the guard's dt the largest overlap of an
-   impact is v sqrt(m_eff / kn) >= v dt sqrt(m_eff / m_min) / 0.4 >= 1.77 v dt, so an impact
-   with v dt > 0.57 a always exceeds a (the warning), and one with v dt > 1.13 a always
-   reaches the core (the error), whatever kn is. Proposal: after the drift of each step
-   (`initial_integrate`; in the reference inside the step kernel), compute
-   `s_max = max_i (|v_i| + |omega_i| r_i) dt`, with r_i the bounding radius. If
-   `2 s_max > a_min`, warn once per run: "fix bsem/nve2d: particle I moved S m in one step
-   (v = V m/s), more than a_min/2 = X m: overlaps beyond the sphero-radius follow; reduce the
-   time step". If `2 s_max > w_min` (w_min = the smallest particle's width, its core's smallest
-   inradius plus a, 2R for a disk), stop with an error: "... moved S m in one step, more than
-   half the smallest particle width W m: contacts can be missed (particles may pass through
-   each other); reduce the time step". Two particles can then never cross in one step
-   without being seen.
+   notices a particle that moves too far in one step. Octagons closing at v dt = 300 a
+   (30 cm per step) jump over each other without a message, and so do disks from
+   v dt = 10 a. Disks have no core, so no core error: from v dt = 0.5 a they pass through
+   each other with only the overlap warning (table "A fast particle"). The time-step guard
+   cannot see this, because it does not know the speeds. At the guard's dt
+   (dt <= 0.4 sqrt(m_min / kn)) a head-on impact overlaps by
+   v sqrt(m_eff / kn) >= v dt sqrt(m_eff / m_min) / 0.4 >= 1.77 v dt (m_eff >= m_min / 2),
+   so v dt > 0.57 a always ends beyond the sphero-radius and v dt > 1.13 a in the core,
+   whatever kn is. Proposal: after the drift of each step (`initial_integrate`; in the
+   reference, inside the step kernel), compute `s_max = max_i (|v_i| + |omega_i| r_i) dt`,
+   with r_i the bounding radius.
+   - If `2 s_max > a_min`, warn once per run: "fix bsem/nve2d: particle I moved S m in one
+     step (|v| = V m/s), more than a_min/2 = X m: overlaps beyond the sphero-radius follow;
+     reduce the time step".
+   - If `2 s_max > w_min`, stop with the error "... moved S m in one step, more than half the
+     smallest particle width W m: contacts can be missed (particles may pass through each
+     other); reduce the time step". Here w_min is the smallest particle width: twice the
+     core's inradius plus 2a, or 2R for a disk. Two particles can then never cross each
+     other within one step unseen.
 2. **A disk's or vertex's centre on the wrong side of a wall or of the bar**
    (`pybsem/dem/kernels.py` and `reference_numpy.py`, wall and bar detection; contract
    section 6). The plugin stops with "fix bsem/wall: the centre of particle I (x, y) is on
    the wrong side of the ylo wall at y = 0 at step N: it went through (time step too large
-   or kn too small) or started there". The reference keeps going: the light disk under the
-   heavy one at dt_safety 0.75 to 1 grows its velocity by a factor of 1e7 to 1e66 in
-   3000 steps with no error and no NaN yet (table above). Proposal: in both detections,
-   treat a signed distance `d <= 0` from a wall or the bar as an error (in the reference, a
-   `ContactError` with the plugin's words), and state it in contract 6 next to the core
-   error. The plugin already does this; the contract and the reference do not.
-3. **Disk-disk overlap beyond the smaller radius** (contract 6, both codes). A disk has no
-   core, so the 'vertex inside the core' error never fires between two disks: at
-   v dt >= 0.5 a they pass through each other (the normal flips when the centres cross),
-   with only the overlap warning (E1/E0 0.86 to 1.02, a wrong outcome). Proposal: make
-   `d < max(R1, R2)` an error, like a vertex in a core ("the centre of disk I is inside disk
-   J: time step too large or kn too small"). The centre of the smaller disk is then inside
-   the larger one. Same for a disk centre within `a_disk` of a polygon's core: that is
-   already `delta > a_disk`, only warned today.
-4. Documentation only (`contact-model.md` 3 or `pair_bsem.md`): with `damp_normal > 0` a
-   collision is first-order accurate in dt (measured order 1.0 to 1.2, against 2.0 for the
-   elastic law). The dashpot force jumps from 0 to c |v_n| at the first contact. This is
-   the model, not a bug; users halving dt to check convergence should know it.
+   or kn too small) or started there". The reference carries on: see "Silent growth" under
+   the mass-ratio table (the light disk pushed through the floor, its speed multiplied
+   without an error or a NaN, so far). Proposal: in both detections, treat a signed
+   distance `d <= 0` from a wall or the bar as an error (in the reference, a `ContactError`
+   in the plugin's words), and state it in contract 6 next to the core error. Only the
+   plugin does this today.
+3. **Disk-disk overlap beyond the smaller radius** (contract 6, both codes). Between two
+   disks the 'vertex inside the core' error cannot fire (a disk's core is a point). When the
+   centres cross, the normal flips and the disks pass through each other, warned only
+   (E1/E0 in the fast-particle table). Proposal: make `delta > min(R1, R2)` between two
+   disks an error, "the centre of disk I is inside disk J: time step too large or kn too
+   small", since the smaller disk's centre is then inside the larger one. A disk's centre
+   inside a polygon's core is already the core error.
+4. **Documentation only** (`contact-model.md` 3 or `pair_bsem.md`). With `damp_normal > 0`
+   a collision is first-order accurate in dt (table "Time-step sweep"): the dashpot force
+   jumps from 0 to c |v_n| at the first contact. This is the model, not a bug, but users
+   who halve dt to check convergence should know it.
+5. **Documentation only** (`pair_bsem.md`, the `dt_safety` paragraph). The guard's default
+   0.2 has a margin of 2.5 to 3.5 over the measured Verlet limit of a light particle held
+   between a heavy one and a wall (table "Mass ratio"). The margin shrinks with the number
+   of contacts on the lightest particle and with its rotational stiffness (squares: 0.49
+   against disks: 0.71). Raising `dt_safety` above about 0.4 is not safe for polygons.
 """
 
 
