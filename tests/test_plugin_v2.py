@@ -389,9 +389,12 @@ def test_random_static_batch_matches_reference(random_batch):
         assert set(C["role"]) == {"active", "passive", "disk"}
         assert {-1, -2, -3, -5} <= set(C["partner"][C["partner"] < 0])
         assert (C["delta"] / 1e-3).min() < 1e-4 and (C["delta"] > 5e-4).any()
-    C1 = read_dump(d / "c1.dump").contacts
-    ft = np.abs(np.hypot(C1["fx"], C1["fy"]))
-    assert ft.max() > 0
+        if update:
+            # the friction step: sticking (|F_t| < mu kn delta) and capped contacts both
+            ft, delta = np.abs(res.raw_float[:, 7]), res.raw_float[:, 4]
+            cap = MU * KN * delta
+            assert ((ft > 0) & (ft < 0.999 * cap)).sum() > 50
+            assert (np.abs(ft - cap) <= 1e-12 * cap).sum() > 50
 
 
 def test_random_batch_duplicate_keys_ordered_like_the_reference(random_batch):
@@ -422,9 +425,11 @@ def corner_sweep_groups(xs, tilt, diamond_first):
 
 @pytest.mark.parametrize("diamond_first, tilt", [(True, 0.0), (False, 0.07)])
 def test_vertex_sliding_past_a_corner_is_continuous(lmp, tmp_path, diamond_first, tilt):
-    """A diamond's vertex at 5e-4 m overlap slides over the big square's corner (top edge
-    -> corner -> right edge region): plugin = reference at every position, and no jump
-    (v1 dropped a whole kn delta at the corner)."""
+    """A diamond's vertex at 5e-4 m overlap slides along the big square's top edge and past
+    its corner (feature edge -> vertex; the square's corner meanwhile against the diamond's
+    edge), 300 positions 2 um apart, one group each: plugin = reference at every position,
+    and the diamond's total force has no jump (v1 dropped a whole kn delta = 5e3 N at the
+    corner; the bound here is 3 kn dx = 60 N)."""
     write_shapes(tmp_path)
     dx = 2e-6
     xs = 0.02 + np.arange(-150, 150) * dx
@@ -441,8 +446,7 @@ def test_vertex_sliding_past_a_corner_is_continuous(lmp, tmp_path, diamond_first
     P = dump.particles
     dia = np.array([k for k in range(len(P["id"])) if P["shape"][k] == DIAMOND])
     F = np.column_stack([P["fx"][dia], P["fy"][dia]])
-    # groups were laid out in sweep order, ids in creation order: sort by id
-    F = F[np.argsort(P["id"][dia])]
+    F = F[np.argsort(P["id"][dia])]    # ids in creation order = sweep order
     jumps = np.abs(np.diff(F, axis=0)).max()
     assert jumps < 3 * KN * dx
     assert np.abs(F).max() > 0.9 * KN * (2e-3 - GAP)
