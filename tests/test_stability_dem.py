@@ -3,7 +3,6 @@
 on the reference DEM, asserting the measured numbers the section reports."""
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -172,3 +171,10 @@ def test_command_writes_the_section_and_figure(tmp_path):
     assert (tmp_path / "figures" / "stability_dem_rows.csv").exists()
     with pytest.raises(ValueError, match="unknown DEM stability cases"):
         S.run(out=str(tmp_path), cases=["nope"])
+
+
+@pytest.mark.parametrize("mode, expected", [("hang", "timeout after 2 s (a hang)"),
+                                            ("crash", "the process died (exit code 3: a crash)")])
+def test_isolation_records_hangs_and_crashes(mode, expected):
+    r = S.run_isolated("_selftest", {"mode": mode}, timeout=2)
+    assert r["failed"].startswith(expected), r

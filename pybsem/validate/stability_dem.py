@@ -976,6 +976,20 @@ QUICK = {"kn": dict(kns=(1e6, 1e8, 1e10, 1e11), phases=2), "dt": dict(dts=(2e-6,
          "quasistatic": dict(variants=((0.7, 0.3, 50.0),), maxsteps=40000)}
 
 
+def _selftest(mode="ok"):
+    """For the tests of the isolation harness: 'ok', 'hang', 'crash', 'raise'."""
+    if mode == "hang":
+        time.sleep(3600)
+    if mode == "crash":
+        os._exit(3)
+    if mode == "raise":
+        raise RuntimeError("selftest")
+    return dict(name="_selftest", rows=[])
+
+
+FUNCS["_selftest"] = _selftest
+
+
 def _child(name, kwargs, q):
     try:
         q.put(("ok", FUNCS[name](**kwargs)))
@@ -1001,11 +1015,14 @@ def run_isolated(name, kwargs, timeout):
         except Exception:      # noqa: BLE001
             if not p.is_alive():
                 break
-    p.join(timeout=5)
-    if p.is_alive():
+    if res is None and p.is_alive():
         p.kill()
         p.join()
         return dict(name=name, failed=f"timeout after {timeout:.0f} s (a hang)")
+    p.join(timeout=30)
+    if p.is_alive():      # a result was sent but the process does not end
+        p.kill()
+        p.join()
     if res is None:
         return dict(name=name, failed=f"the process died (exit code {p.exitcode}: a crash)")
     if res[0] == "error":
@@ -1529,11 +1546,13 @@ FIXES = """
    a collision is first-order accurate in dt (table "Time-step sweep"): the dashpot force
    jumps from 0 to c |v_n| at the first contact. This is the model, not a bug, but users
    who halve dt to check convergence should know it.
-5. **Documentation only** (`pair_bsem.md`, the `dt_safety` paragraph). The guard's default
-   0.2 has a margin of 2.5 to 3.5 over the measured Verlet limit of a light particle held
-   between a heavy one and a wall (table "Mass ratio"). The margin shrinks with the number
-   of contacts on the lightest particle and with its rotational stiffness (squares: 0.49
-   against disks: 0.71). Raising `dt_safety` above about 0.4 is not safe for polygons.
+5. **Documentation only** (`pair_bsem.md`, the `dt_safety` paragraph). The default 0.2
+   leaves a margin of 2.5 (squares) to 3.5 (disks) below the measured Verlet limit of a
+   light particle held between a heavy one and a wall (table "Mass ratio"). The limit
+   depends on the lightest particle's contacts and shape, not only on m_min: the square's
+   rotation lowers it from 0.71 to 0.49. A light polygon with more contacts has a stiffer
+   fastest mode, which was not measured here. So `dt_safety` above about 0.4 is not safe
+   with polygons.
 """
 
 
