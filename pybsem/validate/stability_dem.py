@@ -1456,7 +1456,22 @@ def machine_line(plugin_missing):
     else:
         from ..lammps_plugin import plugin_path
 
-        plug = f"plugin `{os.path.basename(plugin_path())}`" + (f" (lammps_plugin/ at {rev})" if rev else "")
+        info = ""
+        try:
+            from ..lammps_plugin import open_lammps
+
+            with tempfile.TemporaryDirectory() as d:
+                scr = os.path.join(d, "screen.txt")
+                lmp = open_lammps(["-log", "none", "-screen", scr, "-nocite"])
+                lmp.command("bsem_info")
+                lmp.close()
+                info = [ln.strip() for ln in open(scr) if ln.startswith("pybsem LAMMPS plugin")][0]
+        except Exception:      # noqa: BLE001
+            pass
+        where = ("`BSEM_PLUGIN`" if os.environ.get("BSEM_PLUGIN") else
+                 f"`{os.path.basename(os.path.dirname(plugin_path()))}/bsemplugin.so`")
+        plug = (f"{info or 'plugin'}, loaded from {where}"
+                + (f" (the source tree's lammps_plugin/ last commit: {rev})" if rev else ""))
     return (f"{time.strftime('%Y-%m-%d', time.gmtime())}, {plug}, reference `pybsem.dem` (numba), "
             f"Python {platform.python_version()}, {os.cpu_count()} cores (shared)")
 
