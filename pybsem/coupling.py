@@ -7,7 +7,11 @@ paper's:
 - ``"passive"`` (an edge ``e`` of this particle is pierced): the force goes entirely to the
   closest element of dilated edge ``e``: the element whose span contains the orthogonal
   projection of the contact point on the dilated edge (clamped to the edge).
-  Without an edge index, ``e`` is the core edge closest to the contact point.
+  Without an edge index, ``e`` is the core edge closest to the contact point; a tie
+  (distances within ``node_tol`` element lengths: a contact point in the corner wedge of
+  a core vertex, where both adjacent edges are at the vertex's distance, or exactly on
+  the vertex) shares the force equally between the tied edges, each half going to the
+  closest element of its own dilated edge by the rule above.
 - ``("active", v)`` (vertex ``v`` of this particle pierces the other's edge): the force is
   decomposed on the inner unit normals ``n1``, ``n2`` of the two core edges meeting at
   ``v`` (edges ``v-1`` and ``v``), ``f = f1 n1 + f2 n2``, and each part goes to the
@@ -23,7 +27,8 @@ paper's:
 - A contact point on a node between two elements of the same edge (within
   ``node_tol`` of an element length, or of the angular span for a disk) splits its force
   (or its part of the force) equally between the two elements. Nodes at a dilated
-  polygon's corners are not split across edges: the edge is given by the rule above.
+  polygon's corners are not split across edges: the edge is given by the rule above
+  (an edge index, else the closest edge, ties shared).
 
 The traction on element ``k`` is ``t_k = (sum of forces assigned to k) / (l_k * thickness)``
 (Pa), ``l_k`` the element length and ``thickness`` the particle's out-of-plane thickness
@@ -161,6 +166,25 @@ def _edge_elements(boundary, e, p, tol):
     return off + k, np.where(k2 >= 0, off + k2, -1)
 
 
+def _closest_edges(shape, p, tol):
+    """Closest core edge(s) of points ``p`` (q, 2) by the clamped projection.
+
+    Returns ``(row, edge, weight)``: one entry per (point, edge) pair whose distance is
+    within ``tol`` (m) of the point's smallest one, weighted ``1 / (number of tied
+    edges)``.
+    """
+    A = shape.vertices
+    d = shape.edge_tangents * shape.edge_lengths[:, None]
+    rel = p[:, None, :] - A[None, :, :]
+    t = np.clip((rel * d[None]).sum(-1) / (shape.edge_lengths ** 2)[None], 0.0, 1.0)
+    Y = A[None] + t[..., None] * d[None]
+    dist = np.hypot(*(p[:, None, :] - Y).transpose(2, 0, 1))
+    tied = dist <= dist.min(axis=1, keepdims=True) + tol
+    row, edge = np.nonzero(tied)
+    w = 1.0 / tied.sum(axis=1)[row]
+    return row, edge, w
+
+
 def _disk_elements(boundary, p, tol):
     """Element(s) of a disk's boundary containing the polar angles of points p (q, 2)."""
     ang = boundary.shape.node_angles
@@ -206,7 +230,9 @@ def assign_contacts(target, forces, at, roles, vertices=None, edges=None, node_t
         See :func:`parse_roles`.
     node_tol : float, optional
         A contact within ``node_tol`` element lengths of an element node is "on the node"
-        and splits equally.
+        and splits equally; a passive contact without an edge index whose distances to
+        two (or more) core edges agree within ``node_tol`` element lengths splits
+        equally between those edges.
 
     Returns
     -------
@@ -239,16 +265,24 @@ def assign_contacts(target, forces, at, roles, vertices=None, edges=None, node_t
         pas = np.nonzero(kind == PASSIVE)[0]
         act = np.nonzero(kind == ACTIVE)[0]
         if pas.size:
-            e = edge[pas].copy()
-            miss = e < 0
-            if miss.any():
-                e[miss] = shape.closest_edge(p[pas[miss]])
+            e = edge[pas]
             out = np.nonzero(e >= nv)[0]
             if out.size:
                 raise ValueError(f"contact {pas[out[0]]}: edge {e[out[0]]} out of range "
                                  f"0..{nv - 1}")
-            k1, k2 = _edge_elements(b, e, p[pas], node_tol)
-            parts.append((pas, k1, k2, f[pas]))
+            given = pas[e >= 0]
+            if given.size:
+                k1, k2 = _edge_elements(b, edge[given], p[given], node_tol)
+                parts.append((given, k1, k2, f[given]))
+            miss = pas[e < 0]
+            if miss.size:
+                # closest core edge; a tie (a point in a vertex's corner wedge, or on the
+                # bisector of two edges) shares the force equally among the tied edges
+                row, ee, w = _closest_edges(shape, p[miss],
+                                            node_tol * float(b.lengths.max()))
+                c = miss[row]
+                k1, k2 = _edge_elements(b, ee, p[c], node_tol)
+                parts.append((c, k1, k2, w[:, None] * f[c]))
         if act.size:
             v = vertex[act]
             out = np.nonzero(v >= nv)[0]

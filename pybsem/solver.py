@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -37,7 +38,125 @@ from . import coupling
 from .bem import assembly, regularise
 from .geometry import Disk, Spheropolygon, _as_points
 
-__all__ = ["StressSolver", "LoadImbalance", "principal_stresses", "rotate_stress"]
+__all__ = ["StressSolver", "LoadImbalance", "principal_stresses", "rotate_stress",
+           "AccuracyWarning", "OutsideWarning", "available_memory", "dense_memory"]
+
+#: fewer elements than this with ``scheme="constant"`` warn (patch test: 10-34 % error at
+#: 3-5 elements, 2.2 % at 8; ``docs/stability.md``)
+MIN_CONSTANT_ELEMENTS = 8
+
+_GIB = float(2 ** 30)
+
+
+class AccuracyWarning(RuntimeWarning):
+    """The paper's constant scheme used where it is known to be inaccurate."""
+
+
+class OutsideWarning(RuntimeWarning):
+    """Evaluation points outside the BEM boundary (or on it): NaN rows."""
+
+
+def _meminfo_available():
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _cgroup_available():
+    for lim, cur in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                     ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                      "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(lim) as fh:
+                txt = fh.read().strip()
+            if txt == "max":
+                return None
+            with open(cur) as fh:
+                used = int(fh.read().strip())
+            limit = int(txt)
+            if limit >= 2 ** 60:   # cgroup v1 "unlimited"
+                return None
+            return max(limit - used, 0)
+        except (OSError, ValueError):
+            continue
+    return None
+
+
+def _rlimit_available():
+    try:
+        import resource
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, ValueError, OSError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    used = 0
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmSize:"):
+                    used = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    return max(soft - used, 0)
+
+
+def _round_up(x, digits=2):
+    """x rounded up to ``digits`` significant digits."""
+    e = math.floor(math.log10(x)) - digits + 1
+    return math.ceil(x / 10.0 ** e) * 10.0 ** e
+
+
+def available_memory():
+    """Bytes this process can still allocate, and where the figure comes from.
+
+    The smallest of: ``MemAvailable`` of ``/proc/meminfo`` (else ``os.sysconf`` available
+    pages), the cgroup's memory limit minus its usage, and the address-space limit
+    (``RLIMIT_AS``) minus the process's current size.
+
+    Returns
+    -------
+    (bytes or None, str)
+        None when nothing could be read (no check is made then).
+    """
+    best, src = None, "unknown"
+    for v, name in ((_meminfo_available(), "available RAM"),
+                    (_cgroup_available(), "cgroup memory limit"),
+                    (_rlimit_available(), "address-space limit (RLIMIT_AS)")):
+        if v is not None and (best is None or v < best):
+            best, src = v, name
+    return best, src
+
+
+def dense_memory(n_elements, scheme="quadratic", regularisation="bordered"):
+    """Peak bytes of the dense set-up of a :class:`StressSolver` with ``n_elements``.
+
+    ``a = 2n`` displacement unknowns (``n = 2N`` nodes for the quadratic scheme, ``N``
+    otherwise), ``c = 2N`` traction unknowns, 8-byte floats; the peak of: the kernel
+    matrices ``A``, ``B`` (``a^2 + a c``), the factorisation (``A``, ``B`` and the
+    regularised matrix, factorised in place: ``2 a^2 + a c``), the traction-to-
+    displacement operator (``B``, LU and the right-hand side solved in place, then
+    ``X P`` formed in place: ``a^2 + 2 a c``), plus the boolean temporaries (collocation
+    masks, the finiteness checks of the factorisation and the solve). For the constant
+    scheme that is about 3 arrays of ``(2N)^2``, for the quadratic one 42 ``N^2``
+    floats; within 2 % of ``tracemalloc``'s peak (tested).
+    """
+    N = int(n_elements)
+    n = 2 * N if scheme == "quadratic" else N
+    a, c = 2 * n + (3 if regularisation == "bordered" else 0), 2 * N
+    return float(max(8 * (a * a + a * c) + 2 * n * N,
+                     8 * (2 * a * a + a * c) + a * a,
+                     8 * (a * a + 2 * a * c) + a * c))
+
 
 
 @dataclass
@@ -113,6 +232,13 @@ def rotate_stress(sigma, theta):
     return np.column_stack([xx, yy, xy])
 
 
+@dataclass
+class _PointInfo:
+    inside: np.ndarray
+    n_outside: int
+    n_untrusted: int
+
+
 class StressSolver:
     """BEM stress solver for one particle shape under a pure traction load.
 
@@ -146,6 +272,13 @@ class StressSolver:
         The stress is always that of the balanced part (see :meth:`stress`).
     cache_size : int, optional
         How many evaluation-point sets keep their stress operator (LRU).
+    max_memory : float or None, optional
+        Bytes the dense arrays may take (the set-up, :func:`dense_memory`, and each point
+        operator, ``48 m N`` bytes for ``m`` points). None (default): the memory this
+        process can still allocate (:func:`available_memory`); ``float("inf")``: no check.
+        Above it the constructor (or the operator build) raises a ``ValueError`` naming
+        the element count, the estimate and the limit, instead of letting the operating
+        system kill the process part-way through the allocation.
 
     Attributes
     ----------
@@ -160,7 +293,8 @@ class StressSolver:
 
     def __init__(self, shape, shear_modulus=2e9, poisson=0.2, element_length=None,
                  plane="strain", scheme="quadratic", regularisation="bordered",
-                 thickness=1.0, backend="numba", warn_imbalance=0.1, cache_size=8):
+                 thickness=1.0, backend="numba", warn_imbalance=0.1, cache_size=8,
+                 max_memory=None):
         if not isinstance(shape, (Spheropolygon, Disk)):
             raise TypeError("shape must be a pybsem.Spheropolygon or pybsem.Disk")
         G = float(shear_modulus)
@@ -186,20 +320,75 @@ class StressSolver:
         self.backend = backend
         self.warn_imbalance = warn_imbalance
         self.cache_size = int(cache_size)
+        if max_memory is not None and not float(max_memory) > 0:
+            raise ValueError(f"max_memory must be > 0 (bytes) or None, got {max_memory!r}")
+        self.max_memory = None if max_memory is None else float(max_memory)
         self.boundary = shape.boundary(element_length)
         b = self.boundary
         self.element_length = float(b.lengths.max())
+        self._check_setup_memory()
+        if scheme == "constant" and b.n_elements < MIN_CONSTANT_ELEMENTS:
+            warnings.warn(
+                f"scheme='constant' with {b.n_elements} elements: the constant scheme is "
+                f"inaccurate below {MIN_CONSTANT_ELEMENTS} elements (patch test: 19.5 %, "
+                "34 %, 9.8 % error on disks of 3, 4, 5 elements, 10.5 % on a triangle of "
+                "3); use a smaller element_length= or scheme='quadratic' (exact there)",
+                AccuracyWarning, stacklevel=2)
 
         system = assembly.assemble(b, self.nu_kernel, G, scheme, backend)
         self.displacement_nodes = system.points
         self._reg = regularise.RegularisedSolver(system.A, system.B, system.points,
                                                  b.midpoints, regularisation)
+        del system          # A is in the factorisation now: free it before X is formed
         X = self._reg.traction_to_displacement()          # (2n, 2N), t in Pa -> u in m
         self._bal = regularise.balancing_factors(b.midpoints, b.lengths)
-        self._XP = regularise.apply_balancing(X, self._bal)
+        self._XP = regularise.apply_balancing(X, self._bal, inplace=True)
         self._E = regularise.imbalance_operator(b.midpoints, b.lengths)
         self._ops = OrderedDict()
         self._disp_ops = OrderedDict()
+        self._pinfo = OrderedDict()
+
+    # -- memory -----------------------------------------------------------------------
+    def _memory_limit(self):
+        """(limit in bytes or None, description) for the dense arrays."""
+        if self.max_memory is not None:
+            if math.isinf(self.max_memory):
+                return None, "no limit"
+            return self.max_memory, "max_memory="
+        avail, src = available_memory()
+        return avail, src
+
+    def _check_setup_memory(self):
+        b = self.boundary
+        N = b.n_elements
+        need = dense_memory(N, self.scheme, self.regularisation)
+        limit, src = self._memory_limit()
+        if limit is None or need <= limit:
+            return
+        # memory ~ N^2: the element length that fits (10 % margin)
+        n_fit = max(3, int(N * math.sqrt(limit / need) / 1.1))
+        h_fit = _round_up(float(b.lengths.sum()) / n_fit)
+        raise ValueError(
+            f"{N} boundary elements ({self.scheme} scheme) need ~{need / _GIB:.3g} GiB for "
+            f"the dense BEM, more than the {limit / _GIB:.3g} GiB of the {src} limit; pass "
+            f"a larger element_length= (now {self.element_length:.3g} m; about "
+            f"{h_fit:.2g} m gives ~{n_fit} elements) or max_memory= (bytes, "
+            "float('inf') for no check) to override")
+
+    def _check_operator_memory(self, m, rows_per_point, what):
+        N = self.n_elements
+        n2 = self._XP.shape[0]
+        chunk = min(m, 256)
+        need = 8.0 * (rows_per_point * m * 2 * N
+                      + 3 * rows_per_point * chunk * (2 * N + n2))
+        limit, src = self._memory_limit()
+        if limit is None or need <= limit:
+            return
+        m_fit = max(1, int(limit / (8.0 * rows_per_point * 2 * N) / 1.1))
+        raise ValueError(
+            f"the {what} operator at {m} points x {N} elements needs ~{need / _GIB:.3g} "
+            f"GiB, more than the {limit / _GIB:.3g} GiB of the {src} limit; evaluate the "
+            f"points in batches of at most ~{m_fit} (or pass max_memory= to override)")
 
     def __repr__(self):
         return (f"StressSolver({self.shape!r}, n_elements={self.n_elements}, "
@@ -348,15 +537,18 @@ class StressSolver:
             it) are NaN.
         """
         p = _as_points(points)
-        key = self._key(p)
+        return self._operator(p, self._key(p), chunk)
+
+    def _operator(self, p, key, chunk=256):
         K = self._ops.get(key)
         if K is not None:
             self._ops.move_to_end(key)
             return K
         N = self.n_elements
+        self._check_operator_memory(p.shape[0], 3, "stress")
         # column-major: a particle reads only the columns of its loaded elements
         K = np.full((3 * p.shape[0], 2 * N), np.nan, order="F")
-        ok = np.nonzero(self.inside(p))[0]
+        ok = np.nonzero(self._point_info(p, key).inside)[0]
         for s in range(0, ok.size, chunk):
             idx = ok[s:s + chunk]
             Dm, Sm = assembly.interior_operators(self.boundary, p[idx], self.nu_kernel,
@@ -373,6 +565,49 @@ class StressSolver:
         """Forget the cached stress and displacement operators."""
         self._ops.clear()
         self._disp_ops.clear()
+        self._pinfo.clear()
+
+    def _point_info(self, p, key):
+        """Cached masks of a point set: inside the BEM boundary, trusted."""
+        info = self._pinfo.get(key)
+        if info is None:
+            inside = self.inside(p)
+            untrusted = int(np.count_nonzero(inside & ~self.trusted(p))) \
+                if self.scheme == "constant" else 0
+            info = _PointInfo(inside, int(inside.size - np.count_nonzero(inside)),
+                              untrusted)
+            self._pinfo[key] = info
+            while len(self._pinfo) > max(self.cache_size, 1):
+                self._pinfo.popitem(last=False)
+        else:
+            self._pinfo.move_to_end(key)
+        return info
+
+    def _check_points(self, p, key, outside, accuracy=True):
+        """outside= policy, and the constant scheme's near-boundary warning."""
+        if outside not in ("nan", "raise"):
+            raise ValueError(f"outside must be 'nan' or 'raise', got {outside!r}")
+        info = self._point_info(p, key)
+        m = p.shape[0]
+        if info.n_outside:
+            i = int(np.argmin(info.inside))
+            txt = (f"{info.n_outside} of {m} evaluation points are outside the BEM "
+                   f"boundary or on it (the first: point {i} at ({p[i, 0]:.6g}, "
+                   f"{p[i, 1]:.6g}) m)")
+            if outside == "raise":
+                raise ValueError(txt + "; solver.inside(points) is the mask of the valid "
+                                 "ones")
+            warnings.warn(txt + ": their rows are NaN (outside='raise' makes this an "
+                          "error; solver.inside(points) is the mask)", OutsideWarning,
+                          stacklevel=3)
+        if accuracy and info.n_untrusted:
+            warnings.warn(
+                f"scheme='constant': {info.n_untrusted} of {m} evaluation points are "
+                "outside the trusted core (solver.trusted(points)), where the constant "
+                "scheme's error grows towards the boundary (patch test: ~1 % at one "
+                "element length from it, 14 % at 0.5, 90 % at 0.1, ~1000x at 1e-4 element "
+                "lengths); use scheme='quadratic' (accurate to the boundary) or trusted "
+                "points only", AccuracyWarning, stacklevel=3)
 
     # -- results ----------------------------------------------------------------------
     def _load(self, traction, forces, at, roles, vertices, edges):
@@ -394,7 +629,7 @@ class StressSolver:
         return cols, vals.reshape(-1), self._imbalance_loads(loads, f, p)
 
     def stress(self, points, traction=None, *, forces=None, at=None, roles=None,
-               vertices=None, edges=None, return_info=False):
+               vertices=None, edges=None, return_info=False, outside="nan"):
         """Stress at interior points of a traction-loaded particle.
 
         Give either a per-element ``traction`` or a contact set (``forces``, ``at``,
@@ -410,7 +645,10 @@ class StressSolver:
         ----------
         points : (m, 2) array_like
             Evaluation points, local frame, m. Points outside the BEM boundary (or on
-            it) give NaN. Repeat the same points to reuse the cached operator.
+            it) give NaN (see ``outside``). Repeat the same points to reuse the cached
+            operator. With ``scheme="constant"``, points inside the boundary but outside
+            :meth:`trusted` give an :class:`AccuracyWarning` (one per call, with the
+            count).
         traction : (N, 2) array_like, optional
             Per-element traction, Pa (force per unit length and thickness).
         forces : (k, 2) array_like, optional
@@ -424,6 +662,10 @@ class StressSolver:
             Dump columns: vertex of "active" rows, edge of "passive" rows (-1: closest).
         return_info : bool, optional
             Also return the :class:`LoadImbalance`.
+        outside : {"nan", "raise"}, optional
+            Points outside the BEM boundary or on it: NaN rows with an
+            :class:`OutsideWarning` naming the count and the first such point
+            (default), or a ``ValueError`` naming them.
 
         Returns
         -------
@@ -433,14 +675,149 @@ class StressSolver:
             Only with ``return_info=True``.
         """
         p = _as_points(points)
+        key = self._key(p)
+        self._check_points(p, key, outside)
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
-        K = self.operator(p)
+        K = self._operator(p, key)
         if cols.size:
             sigma = (K[:, cols] @ vals).reshape(-1, 3)
         else:
             sigma = np.where(np.isnan(K[:, 0]), np.nan, 0.0).reshape(-1, 3)
         return (sigma, imb) if return_info else sigma
+
+    def stress_many(self, points, tractions=None, *, forces=None, at=None, roles=None,
+                    vertices=None, edges=None, particle=None, n_particles=None,
+                    return_info=False, outside="nan"):
+        """Stress of many particles of this shape at the same points, in one product.
+
+        Either stacked per-element ``tractions`` (k, N, 2), or the contacts of all
+        particles concatenated (``forces``, ``at``, ``roles``, ``vertices``, ``edges`` as
+        in :meth:`stress`, one row per contact) with ``particle`` (q,) the particle each
+        contact belongs to (0 .. k-1; a dump's rows as they are). The contacts are
+        assigned to elements in one vectorised call and the stresses of all particles
+        come from one product with the cached operator: the result equals a loop of
+        :meth:`stress` calls (to rounding) without its per-call Python cost.
+
+        Parameters
+        ----------
+        points : (m, 2) array_like
+            Evaluation points, local frame, m (the same for every particle).
+        tractions : (k, N, 2) array_like, optional
+            Per-element tractions of the k particles, Pa.
+        forces, at, roles, vertices, edges : optional
+            All particles' contacts, concatenated (local frames, forces ON the particle).
+        particle : (q,) array_like of int, optional
+            Particle index of each contact (needed with ``forces``).
+        n_particles : int, optional
+            k (default ``particle.max() + 1``; particles without contacts get zero
+            stress).
+        return_info : bool, optional
+            Also return the list of k :class:`LoadImbalance`.
+        outside : {"nan", "raise"}, optional
+            As in :meth:`stress`.
+
+        Returns
+        -------
+        sigma : (k, m, 3) ndarray
+            Pa, local frames, tension positive.
+        info : list of LoadImbalance
+            Only with ``return_info=True``.
+        """
+        p = _as_points(points)
+        key = self._key(p)
+        self._check_points(p, key, outside)
+        N, m = self.n_elements, p.shape[0]
+        if (tractions is None) == (forces is None):
+            raise ValueError("give exactly one of tractions= or forces= (with at=, "
+                             "roles= and particle=)")
+        if tractions is not None:
+            T = np.asarray(tractions, float)
+            if T.ndim != 3 or T.shape[1:] != (N, 2):
+                raise ValueError(f"tractions must have shape (k, {N}, 2), got {T.shape}")
+            if not np.all(np.isfinite(T)):
+                raise ValueError("tractions contain non-finite values")
+            k = T.shape[0]
+            self._check_batch_memory(k, m)
+            T2 = T.reshape(k, 2 * N)
+            v = T2 @ self._E.T * self.thickness                       # (k, 3)
+            mag = (np.hypot(T[..., 0], T[..., 1]) @ self.boundary.lengths) * self.thickness
+            imbs = [self._make_imbalance(v[i], float(mag[i])) for i in range(k)]
+            K = self._operator(p, key)
+            if np.count_nonzero(T2) < 0.25 * T2.size:     # contact loads: a few elements
+                import scipy.sparse as sp
+                sigma = np.asarray(sp.csr_matrix(T2) @ K.T)             # (k, 3m)
+                if self._point_info(p, key).n_outside:
+                    sigma[:, ~np.repeat(self._point_info(p, key).inside, 3)] = np.nan
+            else:
+                sigma = T2 @ K.T                                      # (k, 3m)
+        else:
+            if at is None or roles is None or particle is None:
+                raise ValueError("forces= needs at=, roles= and particle=")
+            f, q = _as_points(forces, "forces"), _as_points(at, "at")
+            pid = np.asarray(particle).reshape(-1)
+            if pid.size != f.shape[0]:
+                raise ValueError(f"{pid.size} particle indices for {f.shape[0]} contacts")
+            if pid.size and (not np.issubdtype(pid.dtype, np.integer) or pid.min() < 0):
+                raise ValueError("particle must hold integers >= 0")
+            pid = pid.astype(np.int64)
+            k = int(n_particles) if n_particles is not None else \
+                (int(pid.max()) + 1 if pid.size else 0)
+            if pid.size and pid.max() >= k:
+                raise ValueError(f"particle index {int(pid.max())} >= n_particles={k}")
+            self._check_batch_memory(k, m)
+            loads = self.contact_loads(f, q, roles, vertices, edges)
+            el, fe = loads.elements, loads.forces
+            pe = pid[loads.contact]
+            imbs = self._imbalance_many(k, pe, el, fe, pid, f, q)
+            vals = fe / (self.boundary.lengths[el, None] * self.thickness)
+            import scipy.sparse as sp
+            Ts = sp.csr_matrix((vals.reshape(-1), (np.repeat(pe, 2),
+                                np.column_stack([2 * el, 2 * el + 1]).reshape(-1))),
+                               shape=(k, 2 * N))
+            K = self._operator(p, key)
+            sigma = np.asarray(Ts @ K.T)                              # (k, 3m)
+            if self._point_info(p, key).n_outside:                    # unloaded: NaN too
+                bad = ~np.repeat(self._point_info(p, key).inside, 3)
+                sigma[:, bad] = np.nan
+        worst = [i for i, imb in enumerate(imbs)
+                 if self.warn_imbalance is not None and imb.relative > self.warn_imbalance]
+        if worst:
+            j = max(worst, key=lambda i: imbs[i].relative)
+            warnings.warn(
+                f"load imbalance above {self.warn_imbalance:g} in {len(worst)} of {k} "
+                f"particles (the largest: particle {j}, {imbs[j].relative:.2%}); the "
+                "stress is that of the balanced part", RuntimeWarning, stacklevel=2)
+        sigma = sigma.reshape(k, m, 3)
+        return (sigma, imbs) if return_info else sigma
+
+    def _check_batch_memory(self, k, m):
+        need = 8.0 * 3 * k * m
+        limit, src = self._memory_limit()
+        if limit is not None and need > limit:
+            raise ValueError(
+                f"the stresses of {k} particles at {m} points need ~{need / _GIB:.3g} "
+                f"GiB, more than the {limit / _GIB:.3g} GiB of the {src} limit; split the "
+                "particles into batches (or pass max_memory= to override)")
+
+    def _imbalance_many(self, k, pe, el, fe, pid, f, q):
+        """Per-particle :class:`LoadImbalance` of concatenated element loads."""
+        N = self.n_elements
+        mid = self.boundary.midpoints[el]
+        v = np.zeros((k, 3))
+        np.add.at(v, pe, np.column_stack([fe[:, 0], fe[:, 1],
+                                          mid[:, 0] * fe[:, 1] - mid[:, 1] * fe[:, 0]]))
+        uk, inv = np.unique(pe * N + el, return_inverse=True)
+        acc = np.zeros((uk.size, 2))
+        np.add.at(acc, inv.reshape(-1), fe)
+        mag = np.zeros(k)
+        np.add.at(mag, uk // N, np.hypot(acc[:, 0], acc[:, 1]))
+        cf = np.zeros((k, 2))
+        np.add.at(cf, pid, f)
+        cm = np.zeros(k)
+        np.add.at(cm, pid, q[:, 0] * f[:, 1] - q[:, 1] * f[:, 0])
+        return [self._make_imbalance(v[i], float(mag[i]), cf[i].copy(), float(cm[i]))
+                for i in range(k)]
 
     def boundary_displacement(self, traction=None, *, forces=None, at=None, roles=None,
                               vertices=None, edges=None):
@@ -459,10 +836,11 @@ class StressSolver:
         return (self._XP[:, cols] @ vals).reshape(-1, 2)
 
     def displacement(self, points, traction=None, *, forces=None, at=None, roles=None,
-                     vertices=None, edges=None):
+                     vertices=None, edges=None, outside="nan"):
         """Displacement at interior points (Somigliana identity), m.
 
-        Same load arguments and rigid-body convention as :meth:`boundary_displacement`.
+        Same load arguments and rigid-body convention as :meth:`boundary_displacement`;
+        ``outside`` as in :meth:`stress`.
 
         Returns
         -------
@@ -470,13 +848,15 @@ class StressSolver:
             NaN outside the BEM boundary.
         """
         p = _as_points(points)
+        key = self._key(p)
+        self._check_points(p, key, outside, accuracy=False)
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
-        key = self._key(p)
         K = self._disp_ops.get(key)
         if K is None:
+            self._check_operator_memory(p.shape[0], 2, "displacement")
             K = np.full((2 * p.shape[0], 2 * self.n_elements), np.nan, order="F")
-            ok = np.nonzero(self.inside(p))[0]
+            ok = np.nonzero(self._point_info(p, key).inside)[0]
             if ok.size:
                 Gi, Hi = assembly.displacement_operators(self.boundary, p[ok],
                                                          self.nu_kernel, self.shear_modulus,

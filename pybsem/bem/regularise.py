@@ -116,10 +116,19 @@ def balancing_factors(midpoints, lengths):
     return D, np.linalg.solve(E @ D, E)
 
 
-def apply_balancing(X, factors):
-    """``X @ P`` for a matrix ``X`` (k, 2N) without forming ``P``."""
+def apply_balancing(X, factors, inplace=False):
+    """``X @ P`` for a matrix ``X`` (k, 2N) without forming ``P``.
+
+    With ``inplace`` ``X`` is overwritten (in blocks of rows: no temporary of its size).
+    """
     D, W = factors
-    return X - (X @ D) @ W
+    if not inplace:
+        return X - (X @ D) @ W
+    XD = X @ D
+    blk = max(64, min(X.shape[0] // 8 + 1, 2 ** 22 // max(X.shape[1], 1)))
+    for s in range(0, X.shape[0], blk):
+        X[s:s + blk] -= XD[s:s + blk] @ W
+    return X
 
 
 def balancing_projection(midpoints, lengths):
@@ -155,25 +164,32 @@ class RegularisedSolver:
         self.B = B
         self.eta = rigid_modes(nodes)
         n2 = A.shape[0]
-        scale = float(np.max(np.abs(A)))
+        scale = float(max(A.max(), -A.min()))           # max |A| without a temporary
+        # the matrices are built in Fortran order and factorised in place: no copy of
+        # their size at the solver's memory peak (pybsem.solver.dense_memory)
         if method == "bordered":
-            M = np.zeros((n2 + 3, n2 + 3))
+            M = np.zeros((n2 + 3, n2 + 3), order="F")
             M[:n2, :n2] = A
             M[:n2, n2:] = scale * self.eta
             M[n2:, :n2] = self.eta.T
-            self._lu = sla.lu_factor(M)
+            self._lu = sla.lu_factor(M, overwrite_a=True)
         else:
             J = B @ traction_modes(midpoints)
             J *= scale / np.max(np.abs(J))
-            self._lu = sla.lu_factor(A + J @ self.eta.T)
+            C = (self.eta @ J.T).T                       # = J eta^T, Fortran order
+            C += A
+            self._lu = sla.lu_factor(C, overwrite_a=True)
         self.n2 = n2
 
     def solve(self, rhs):
         """Solve for the boundary displacement given ``rhs = B T`` (2n,) or (2n, k)."""
         rhs = np.asarray(rhs, float)
         if self.method == "bordered":
-            pad = np.zeros((3,) + rhs.shape[1:])
-            return sla.lu_solve(self._lu, np.concatenate([rhs, pad]))[:self.n2]
+            # the padded right-hand side is a Fortran-ordered temporary solved in place
+            # (no further copy of its size)
+            full = np.zeros((self.n2 + 3,) + rhs.shape[1:], order="F")
+            full[:self.n2] = rhs
+            return sla.lu_solve(self._lu, full, overwrite_b=True)[:self.n2]
         return sla.lu_solve(self._lu, rhs)
 
     def traction_to_displacement(self):
