@@ -1531,14 +1531,15 @@ FIXES = """
    so v dt > 0.57 a always ends beyond the sphero-radius and v dt > 1.13 a in the core,
    whatever kn is. Proposal: after the drift of each step (`initial_integrate`; in the
    reference, inside the step kernel), compute `s_max = max_i (|v_i| + |omega_i| r_i) dt`,
-   with r_i the bounding radius.
-   - If `2 s_max > a_min`, warn once per run: "fix bsem/nve2d: particle I moved S m in one
-     step (|v| = V m/s), more than a_min/2 = X m: overlaps beyond the sphero-radius follow;
-     reduce the time step".
-   - If `2 s_max > w_min`, stop with the error "... moved S m in one step, more than half the
-     smallest particle width W m: contacts can be missed (particles may pass through each
-     other); reduce the time step". Here w_min is the smallest particle width: twice the
-     core's inradius plus 2a, or 2R for a disk. Two particles can then never cross each
+   with r_i the bounding radius (two particles close by up to 2 s_max per step).
+   - If `2 s_max > a_min / 2`, warn once per run: "fix bsem/nve2d: particle I moved S m in
+     one step (|v| = V m/s): two particles can close by more than a_min/2 = X m per step,
+     and an impact then overlaps beyond the sphero-radius; reduce the time step".
+   - If `2 s_max > w_min / 2`, stop with the error "... moved S m in one step: particles can
+     close by more than half the smallest particle width W m per step, so contacts can be
+     missed (particles may pass through each other); reduce the time step". Here w_min is
+     the smallest particle width: twice the core's inradius plus 2a, or 2R for a disk. Two
+     particles can then never cross each
      other within one step unseen.
 2. **A disk's or vertex's centre on the wrong side of a wall or of the bar**
    (`pybsem/dem/kernels.py` and `reference_numpy.py`, wall and bar detection; contract
