@@ -246,6 +246,9 @@ def test_stress_many_equals_the_per_particle_loop():
         with pytest.warns(OutsideWarning):
             ref = s.stress(pts2, traction=T[i])
         assert np.abs(many[i, :3] - ref[:3]).max() <= 1e-12 * np.abs(ref[:3]).max()
+    dense = s.stress_many(pts, np.stack([_patch(s), 2 * _patch(s)]))    # the BLAS path
+    assert np.abs(dense[1] - 2 * SIGMA0).max() < 1e-9 * 2e6
+    assert np.abs(dense[0] - s.stress(pts, traction=_patch(s))).max() < 1e-12 * 1e6
     with pytest.raises(ValueError, match=r"tractions must have shape \(k, 128, 2\)"):
         s.stress_many(pts, T[0])
     with pytest.raises(ValueError, match="particle="):
