@@ -572,7 +572,7 @@ class StressSolver:
         info = self._pinfo.get(key)
         if info is None:
             inside = self.inside(p)
-            untrusted = int(np.count_nonzero(inside & ~self.trusted(p))) \
+            untrusted = int(np.count_nonzero(inside & ~self._accurate(p))) \
                 if self.scheme == "constant" else 0
             info = _PointInfo(inside, int(inside.size - np.count_nonzero(inside)),
                               untrusted)
@@ -582,6 +582,20 @@ class StressSolver:
         else:
             self._pinfo.move_to_end(key)
         return info
+
+    def _accurate(self, p, chunk=1024):
+        """Where the constant scheme is within its ~1 % accuracy: trusted, and at least
+        one element length (of the closest element) from the BEM boundary (the two agree
+        at the paper's element length; a coarser element_length= puts core points
+        closer than that)."""
+        ok = self.trusted(p)
+        b = self.boundary
+        for s in range(0, p.shape[0], chunk):
+            q = p[s:s + chunk]
+            e, xi = assembly.closest_boundary_point(b, q)
+            foot = b.starts[e] + (xi * b.lengths[e])[:, None] * b.tangents[e]
+            ok[s:s + chunk] &= np.hypot(*(q - foot).T) >= (1 - 1e-9) * b.lengths[e]
+        return ok
 
     def _check_points(self, p, key, outside, accuracy=True):
         """outside= policy, and the constant scheme's near-boundary warning."""
@@ -603,11 +617,12 @@ class StressSolver:
         if accuracy and info.n_untrusted:
             warnings.warn(
                 f"scheme='constant': {info.n_untrusted} of {m} evaluation points are "
-                "outside the trusted core (solver.trusted(points)), where the constant "
-                "scheme's error grows towards the boundary (patch test: ~1 % at one "
-                "element length from it, 14 % at 0.5, 90 % at 0.1, ~1000x at 1e-4 element "
-                "lengths); use scheme='quadratic' (accurate to the boundary) or trusted "
-                "points only", AccuracyWarning, stacklevel=3)
+                "outside the trusted core (solver.trusted(points)) or closer than one "
+                "element length to the boundary, where the constant scheme's error grows "
+                "(patch test: ~1 % at one element length from it, 14 % at 0.5, 90 % at "
+                "0.1, ~1000x at 1e-4 element lengths); use scheme='quadratic' (accurate "
+                "to the boundary), trusted points only or shorter elements",
+                AccuracyWarning, stacklevel=3)
 
     # -- results ----------------------------------------------------------------------
     def _load(self, traction, forces, at, roles, vertices, edges):
@@ -647,8 +662,8 @@ class StressSolver:
             Evaluation points, local frame, m. Points outside the BEM boundary (or on
             it) give NaN (see ``outside``). Repeat the same points to reuse the cached
             operator. With ``scheme="constant"``, points inside the boundary but outside
-            :meth:`trusted` give an :class:`AccuracyWarning` (one per call, with the
-            count).
+            :meth:`trusted`, or closer than one element length to the boundary, give an
+            :class:`AccuracyWarning` (one per call, with the count).
         traction : (N, 2) array_like, optional
             Per-element traction, Pa (force per unit length and thickness).
         forces : (k, 2) array_like, optional

@@ -125,6 +125,16 @@ def test_constant_scheme_warns_once_for_untrusted_points_and_they_are_wrong():
     err = np.abs(sig - SIGMA0).max(axis=1) / 1e6
     assert err[:2].max() < 3e-2                    # trusted: the scheme's accuracy
     assert err[2] > 0.05 and err[3] > 0.5 and err[4] > 5   # measured 0.075, 0.83, 8.9
+    # a coarse element_length= puts core (trusted) points within one element length of
+    # the boundary: warned too (octagon, one element per edge: 16 % in the core)
+    c = pybsem.StressSolver(_octagon(), scheme="constant", element_length=1.0)
+    g = np.linspace(-0.01, 0.01, 5)
+    grid = np.column_stack([np.repeat(g, 5), np.tile(g, 5)])
+    assert c.trusted(grid).all()
+    with pytest.warns(AccuracyWarning, match="24 of 25 evaluation points are outside the "
+                      "trusted core .* or closer than one element length"):
+        e = np.abs(c.stress(grid, traction=_patch(c)) - SIGMA0).max(axis=1) / 1e6
+    assert e.max() > 0.1 and e[12] < 0.03                         # 0.16; centre 0.02
     # the quadratic scheme is accurate there and does not warn
     q = pybsem.StressSolver(_octagon())
     sq = _no_warnings(q.stress, pts, traction=_patch(q))
