@@ -13,14 +13,17 @@ The command page is ``docs/stress-command.md``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import math
 import os
+import re
 import sys
 import tempfile
 import textwrap
 import time
 import traceback
+import warnings
 
 import numpy as np
 
@@ -145,6 +148,82 @@ def mpi_world():
 # ------------------------------------------------------------------ the per-shape operator
 
 
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split())
+
+
+def _is_memory_error(exc) -> bool:
+    """The BEM library's memory refusal (a ValueError naming an estimate in GiB)."""
+    return isinstance(exc, ValueError) and "GiB" in str(exc) and "limit" in str(exc)
+
+
+#: how the library's advice reads in terms of the command's options
+_OPTION_WORDS = (
+    (re.compile(r"solver\.trusted\(points\)"), "the stored 'trusted' flag"),
+    (re.compile(r"solver\.inside\(points\)"), "the BEM boundary"),
+    (re.compile(r"\(?outside='raise' makes this an error; [^)]*\)?"), ""),
+    (re.compile(r"scheme='(\w+)'"), r"--scheme \1"),
+    (re.compile(r"trusted points only"), "--trusted-only"),
+    (re.compile(r"shorter elements"), "a shorter --element-length"),
+    (re.compile(r"element_length="), "--element-length"),
+)
+
+
+def _for_the_command(text: str, disk: bool = False) -> str:
+    """A library message in the command's terms, on one line (``disk``: the element
+    count of this shape is --disk-elements)."""
+    text = " ".join(str(text).split())
+    for pat, rep in _OPTION_WORDS:
+        text = pat.sub(rep, text)
+    if disk:
+        text = re.sub(r"a (smaller|shorter) --element-length", "more --disk-elements", text)
+    return " ".join(text.split()).replace(" :", ":").rstrip(" ;:")
+
+
+def _warning_classes():
+    """The BEM library's warning classes reported by the command (once per shape)."""
+    try:
+        from . import solver
+    except ImportError:  # pragma: no cover
+        return ()
+    return tuple(c for c in (getattr(solver, "AccuracyWarning", None),
+                             getattr(solver, "OutsideWarning", None)) if c is not None)
+
+
+@contextlib.contextmanager
+def _shape_warnings(notes, key):
+    """Collect the BEM's AccuracyWarning / OutsideWarning raised inside the block into
+    ``notes[key]`` (an ordered dict {(class name, text): None}: each distinct warning of a
+    shape once, however many dumps and batches repeat it), instead of Python's warning
+    display (a file:line prefix and the source line); other warnings pass unchanged."""
+    ours = _warning_classes()
+    log = []
+    try:
+        with warnings.catch_warnings(record=True) as log:
+            warnings.simplefilter("always")
+            yield
+    finally:  # outside catch_warnings: the others reach the caller's filters
+        _file_notes(notes, key, log, ours)
+
+
+def _file_notes(notes, key, log, ours):
+    for w in log:
+        if ours and issubclass(w.category, ours):
+            notes.setdefault(key, {}).setdefault((w.category.__name__, str(w.message)))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _report_notes(rank, notes, shapes, element_length=None):
+    """One warning line per shape and distinct warning, in the shapes' order."""
+    for key in list(shapes) + [k for k in notes if k not in shapes]:
+        shape = shapes.get(key)
+        name = shape.name if shape is not None else key[0]
+        disk = shape is not None and shape.is_disk and element_length is None
+        for cls, text in notes.get(key, {}):
+            _warn(rank, f"shape {name!r} ({cls}): {_for_the_command(text, disk)}")
+
+
 def _import_bem():
     try:
         from . import geometry, solver
@@ -163,10 +242,13 @@ class ShapeOperator:
 
     def __init__(self, shape: Shape, *, shear_modulus, poisson, plane="strain",
                  scheme=None, element_length=None, disk_elements=300, points="grid",
-                 grid=41, line_angle=0.0, trusted_only=False):
+                 grid=41, line_angle=0.0, trusted_only=False, max_memory=None):
         geometry, solver_mod = _import_bem()
         self.shape = shape
         self.plane = plane
+        self.element_length = element_length
+        self.disk_elements = int(disk_elements)
+        self.grid = int(grid)
         if shape.is_disk:
             geom = geometry.Disk(shape.sphero_radius, n_elements=int(disk_elements))
         elif shape.n_vertices == 2:
@@ -188,12 +270,16 @@ class ShapeOperator:
             if "scheme" not in params:
                 raise UsageError("--scheme: this BEM library has no schemes")
             kwargs["scheme"] = scheme
+        if max_memory is not None and "max_memory" in params:
+            kwargs["max_memory"] = float(max_memory)
         try:
             self.solver = solver_mod.StressSolver(geom, **kwargs)
         except ValueError as exc:
+            if _is_memory_error(exc):
+                raise ComputeError(self._memory_message(exc, "setup")) from None
             if scheme is not None and "scheme" in str(exc):
                 raise UsageError(f"--scheme: {exc}") from None
-            raise ComputeError(f"shape {shape.name!r}: {exc}") from exc
+            raise ComputeError(f"shape {shape.name!r}: {_one_line(exc)}") from exc
         self.scheme = str(getattr(self.solver, "scheme", scheme or "default"))
         self.boundary = getattr(self.solver, "boundary", None)
         if self.boundary is None:
@@ -213,10 +299,46 @@ class ShapeOperator:
 
     def prepare(self):
         """Build the traction-to-stress operator at the fixed points now (the solver caches
-        it), so that every particle then costs the same."""
+        it), so that every particle then costs the same. The library's memory refusal
+        becomes a :class:`ComputeError` naming the shape and the options that help."""
         fn = getattr(self.solver, "operator", None)
         if callable(fn):
-            fn(self.points)
+            try:
+                fn(self.points)
+            except ValueError as exc:
+                if _is_memory_error(exc):
+                    raise ComputeError(self._memory_message(exc, "operator")) from None
+                raise ComputeError(f"shape {self.shape.name!r}: {_one_line(exc)}") from exc
+
+    def _memory_message(self, exc, stage):
+        """One line: the library's estimate and limit, then the command's options."""
+        text = _one_line(exc)
+        facts = text.split(";", 1)[0]
+        disk = self.shape.is_disk
+        if stage == "setup":
+            m = re.search(r"about (\S+) m gives ~(\d+) elements", text)
+            if disk and self.element_length is None:
+                fit = f"; about {m.group(2)} fit" if m else ""
+                advice = (f"use fewer --disk-elements (now {self.disk_elements}{fit}) or "
+                          "an --element-length")
+            else:
+                now = ("the sphero-radius, "
+                       f"{self.shape.sphero_radius:.3g} m" if self.element_length is None
+                       else f"{self.element_length:.3g} m")
+                fit = f"; about {m.group(1)} m gives ~{m.group(2)} elements" if m else ""
+                advice = f"use a larger --element-length (now {now}{fit})"
+        else:
+            length = ("--disk-elements" if disk and self.element_length is None
+                      else "a larger --element-length")
+            advice = (f"use a smaller --grid (now {self.grid}), --points line|centre, "
+                      f"--trusted-only or {'fewer ' if length.startswith('--') else ''}"
+                      f"{length}")
+        if "max_memory=" in facts:
+            facts = facts.replace("the max_memory= limit", "the --max-memory limit")
+            override = " (or a larger --max-memory)"
+        else:
+            override = " (or --max-memory BYTES to override)"
+        return f"shape {self.shape.name!r}: {facts}; {advice}{override}"
 
     def _inside(self, pts):
         # strictly inside the BEM boundary, a hair away from it
@@ -280,6 +402,51 @@ class ShapeOperator:
                    contact_moment=(float(np.sum(p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]))
                                    if cm is None else float(cm)))
         return sigma, imb
+
+    def stress_many(self, d, pids, thickness: float = 1.0):
+        """The stresses of the particles ``pids`` of dump ``d`` (all of this shape) in one
+        :meth:`StressSolver.stress_many` call: a list of ``(sigma, imbalance dict)`` as
+        :meth:`stress` returns them (equal to it to rounding)."""
+        k = len(pids)
+        m = self.points.shape[0]
+        rows = np.fromiter((d.particle_index(pid) for pid in pids), np.int64, k)
+        sls = [d.contact_slice(pid) for pid in pids]
+        start = np.fromiter((sl.start for sl in sls), np.int64, k)
+        count = np.fromiter((sl.stop - sl.start for sl in sls), np.int64, k)
+        total = int(count.sum())
+        if total == 0:
+            z = np.zeros(2)
+            return [(np.zeros((m, 3)), dict(force=z, moment=0.0, relative=0.0,
+                                            contact_force=z, contact_moment=0.0))
+                    for _ in range(k)]
+        part = np.repeat(np.arange(k), count)
+        offset = np.concatenate([[0], np.cumsum(count)[:-1]])
+        idx = np.repeat(start - offset, count) + np.arange(total)
+        c = d.contacts
+        P = d.particles
+        # the transform of ContactDump.local_frame, per contact (the same operations)
+        th = P["theta"][rows]
+        co = np.array([math.cos(t) for t in th.tolist()])[part]
+        si = np.array([math.sin(t) for t in th.tolist()])[part]
+        dx = c["px"][idx] - P["x"][rows][part]
+        dy = c["py"][idx] - P["y"][rows][part]
+        fx, fy = c["fx"][idx], c["fy"][idx]
+        pts = np.column_stack([co * dx + si * dy, -si * dx + co * dy])
+        frc = np.column_stack([co * fx + si * fy, -si * fx + co * fy]) / float(thickness)
+        sigma, infos = self.solver.stress_many(
+            self.points, forces=frc, at=pts, roles=list(c["role"][idx]),
+            vertices=np.asarray(c["vertex"][idx]), edges=np.asarray(c["edge"][idx]),
+            particle=part, n_particles=k, return_info=True)
+        sigma = np.asarray(sigma, dtype=float).reshape(k, m, 3)
+        out = []
+        for j, info in enumerate(infos):
+            imb = dict(force=np.asarray(info.force, float).reshape(2),
+                       moment=float(info.moment),
+                       relative=float(getattr(info, "relative", float("nan"))),
+                       contact_force=np.asarray(info.contact_force, float).reshape(2),
+                       contact_moment=float(info.contact_moment))
+            out.append((sigma[j], imb))
+        return out
 
     def meta(self) -> "ShapeMeta":
         """What rank 0 needs to write and draw this shape's particles (picklable)."""
@@ -425,7 +592,32 @@ def build_parser() -> argparse.ArgumentParser:
                         "paper's rule; disks: --disk-elements)")
     g.add_argument("--disk-elements", type=int, default=300, metavar="N",
                    help="elements on a disk's inscribed polygon (default 300, the paper's)")
+    g.add_argument("--max-memory", type=_parse_bytes, default=None, metavar="BYTES",
+                   help="memory the dense BEM arrays of one shape may take, e.g. 4G, 500M "
+                        "or inf (no check); default: what the process can still allocate. "
+                        "A shape above it is an error (exit 1) naming the option to change")
     return p
+
+
+def _parse_bytes(text):
+    """``"4G"``, ``"500M"``, ``"1e9"``, ``"inf"`` -> bytes (float)."""
+    t = str(text).strip().lower()
+    mult = 1.0
+    for suffix, m in (("k", 2**10), ("m", 2**20), ("g", 2**30), ("t", 2**40)):
+        if t.endswith(suffix + "ib"):
+            t, mult = t[:-3], float(m)
+            break
+        if t.endswith(suffix + "b") or t.endswith(suffix):
+            t, mult = t[:-len(suffix + "b") if t.endswith(suffix + "b") else -1], float(m)
+            break
+    try:
+        v = float(t) * mult
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"bad size {text!r} (e.g. 4G, 500M, 1e9, inf)") \
+            from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
 
 
 def _parse_quantities(spec):
@@ -435,6 +627,10 @@ def _parse_quantities(spec):
         raise UsageError(f"--quantity: unknown {bad[0] if bad else spec!r} (choose from "
                          f"{', '.join(QUANTITIES)})")
     return [q for q in QUANTITIES if q in qs]
+
+
+def _secs(t):
+    return f"{t:.1f} s" if t >= 1.0 else f"{t:.3f} s"
 
 
 def _say(args, rank, msg):
@@ -511,27 +707,66 @@ def _build_operator(args, shape):
         shape, shear_modulus=args.shear_modulus, poisson=args.poisson, plane=args.plane,
         scheme=args.scheme, element_length=args.element_length,
         disk_elements=args.disk_elements, points=args.points, grid=args.grid,
-        line_angle=args.line_angle, trusted_only=args.trusted_only)
+        line_angle=args.line_angle, trusted_only=args.trusted_only,
+        max_memory=args.max_memory)
 
 
-def _compute(tasks, my_tasks, dumps, ops, progress):
-    """sigma and imbalance for my tasks: {task index: (sigma, imbalance dict)}."""
-    out = {}
+#: bytes of stress results one stress_many call may produce (the batch size follows)
+BATCH_BYTES = 32 * 2**20
+BATCH_MAX = 1024
+
+
+def _batches(tasks, my_tasks, dumps, ops):
+    """My tasks grouped by (dump, shape), in order of first appearance, each cut into
+    batches of at most BATCH_MAX particles and BATCH_BYTES of results: a list of
+    (dump index, shape key, [task indices]); and the tasks of shapes not built here."""
+    groups, orphans = {}, []
     for i in my_tasks:
         k, pid = tasks[i]
-        d = dumps[k]
-        shape = d.shape_of(pid)
-        op = ops.get(shape_key(shape))
-        if op is None:
-            progress.update()
+        key = shape_key(dumps[k].shape_of(pid))
+        if key not in ops:
+            orphans.append(i)
             continue
-        lc = d.local_frame(pid)
+        groups.setdefault((k, key), []).append(i)
+    out = []
+    for (k, key), idx in groups.items():
+        m = ops[key].points.shape[0]
+        size = int(max(1, min(BATCH_MAX, BATCH_BYTES // (24 * m))))
+        for s in range(0, len(idx), size):
+            out.append((k, key, idx[s:s + size]))
+    return out, orphans
+
+
+def _compute(tasks, batches, orphans, dumps, ops, progress, notes=None):
+    """sigma and imbalance of the batched tasks (:func:`_batches`): {task index: (sigma,
+    imbalance dict)}.
+
+    The particles of one shape in one dump go to the BEM together
+    (:meth:`ShapeOperator.stress_many`, batches of at most BATCH_MAX); if a batch fails,
+    its particles are redone one by one to name the particle that fails."""
+    notes = {} if notes is None else notes
+    out = {}
+    progress.update(len(orphans))
+    for k, key, idx in batches:
+        d = dumps[k]
+        op = ops[key]
+        thickness = d.material.get("thickness", 1.0)
+        pids = [tasks[i][1] for i in idx]
         try:
-            out[i] = op.stress(lc, d.material.get("thickness", 1.0))
-        except Exception as exc:
-            raise ComputeError(f"{d.path}: particle {pid} (shape {shape.name!r}): "
-                               f"{type(exc).__name__}: {exc}") from exc
-        progress.update()
+            with _shape_warnings(notes, key):
+                res = op.stress_many(d, pids, thickness)
+        except Exception:
+            res = []
+            for pid in pids:
+                try:
+                    with _shape_warnings(notes, key):
+                        res.append(op.stress(d.local_frame(pid), thickness))
+                except Exception as exc:
+                    raise ComputeError(f"{d.path}: particle {pid} (shape "
+                                       f"{op.shape.name!r}): {type(exc).__name__}: "
+                                       f"{_one_line(exc)}") from exc
+        out.update(zip(idx, res))
+        progress.update(len(idx))
     return out
 
 
@@ -851,16 +1086,22 @@ def run(argv=None) -> int:
         prog = Progress(len(my_keys), label="BEM operators" + label, unit="shapes",
                         enabled=(rank == 0 and not args.quiet), interval=2.0)
         ops = {}
+        notes = {}  # shape key -> {(warning class, text): None}: one line each, rank 0
         for key in my_keys:
-            ops[key] = _build_operator(args, shapes[key])
-            ops[key].prepare()
+            with _shape_warnings(notes, key):
+                ops[key] = _build_operator(args, shapes[key])
+                ops[key].prepare()
             prog.update()
         prog.close()
         metas = {key: op.meta() for key, op in ops.items()}
         timing["operators"] = time.perf_counter() - t0
-        prog = Progress(len(mine), label="stress" + label,
-                        enabled=(rank == 0 and not args.quiet))
-        local = _compute(tasks, mine, dumps, ops, prog)
+        batches, orphans = _batches(tasks, mine, dumps, ops)
+        timing["batches"] = len(batches)
+        n_my_shapes = len({key for _, key, _ in batches})
+        prog = Progress(len(mine), label=(f"stress ({len(batches)} batch(es), "
+                                          f"{n_my_shapes} shape(s))" + label),
+                        enabled=(rank == 0 and not args.quiet), interval=2.0)
+        local = _compute(tasks, batches, orphans, dumps, ops, prog, notes)
         prog.close()
         timing["particles"] = time.perf_counter() - t0 - timing["operators"]
     except (UsageError, _dump.DumpFormatError) as exc:
@@ -882,16 +1123,21 @@ def run(argv=None) -> int:
         return code
 
     if comm is not None:
-        gathered = comm.gather((local, metas), root=0)
+        gathered = comm.gather((local, metas, notes, timing["batches"]), root=0)
         if rank != 0:
             comm.Barrier()
             ok = comm.bcast(None, root=0)
             return 0 if ok else 1
-        local = {}
-        for part, part_metas in gathered:
+        local, notes, timing["batches"] = {}, {}, 0
+        for part, part_metas, part_notes, part_batches in gathered:
             local.update(part)
             for key, meta in part_metas.items():
                 metas.setdefault(key, meta)
+            for key, d in part_notes.items():
+                for note in d:
+                    notes.setdefault(key, {}).setdefault(note)
+            timing["batches"] += part_batches
+    _report_notes(rank, notes, shapes, args.element_length)
     # the shapes in their order of first appearance (as a 1-rank run has them)
     ops = {key: metas[key] for key in shapes if key in metas}
     try:
@@ -924,9 +1170,10 @@ def run(argv=None) -> int:
         pngs = _plot(args, paths, dumps, tasks, results, ops) if args.plot else []
         t2 = time.perf_counter()
         npts = sorted({op.points.shape[0] for op in ops.values()})
-        phases = (f"operators {timing['operators']:.1f} s, particles "
-                  f"{timing['particles']:.1f} s, writing {t1 - t0 - elapsed:.1f} s"
-                  + (f", figures {t2 - t1:.1f} s" if args.plot else ""))
+        phases = (f"operators {_secs(timing['operators'])}, particles "
+                  f"{_secs(timing['particles'])} in {timing['batches']} batch(es), "
+                  f"writing {_secs(t1 - t0 - elapsed)}"
+                  + (f", figures {_secs(t2 - t1)}" if args.plot else ""))
         _say(args, rank, f"wrote {args.output}: {len(results)} particles from {len(dumps)} "
              f"dump(s), {', '.join(map(str, npts))} points per particle, "
              f"{t2 - t0:.2f} s on {size} rank(s) ({phases})")

@@ -429,3 +429,252 @@ def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
         g = f["dumps/0/particles/1"]
         assert g["points"].shape == (1, 2)
         assert g["sigma_global"][0, 1] == pytest.approx(-3 * scale, rel=0.01)
+
+
+# ------------------------------------------------------------- batches (stress_many)
+
+
+def octagon_pack_dump(n=23, seed=3):
+    """n octagons (paper shape 4), each with 1-5 random contacts in its local frame:
+    active rows at vertices, passive rows on an edge (two sometimes on one element), wall
+    partners; particle 5 without contacts. Forces
+    random, not balanced: the imbalance attributes are not rounding noise."""
+    octa = paper_shapes()[3]
+    V, a = octa.vertices, octa.sphero_radius
+    nv = V.shape[0]
+    rng = np.random.default_rng(seed)
+    ids, xs, ys, ths = [], [], [], []
+    rows = []
+    for j in range(n):
+        pid = j + 1
+        x0, y0, th = 0.05 * pid, 0.03 + 0.001 * j, float(rng.uniform(-math.pi, math.pi))
+        c, s = math.cos(th), math.sin(th)
+        Rm = np.array([[c, -s], [s, c]])
+        ids.append(pid)
+        xs.append(x0)
+        ys.append(y0)
+        ths.append(th)
+        nc = 0 if pid == 5 else int(rng.integers(1, 6))
+        for q in range(nc):
+            kind = ("active", "passive")[int(rng.integers(2))]
+            if kind == "active":
+                v = int(rng.integers(nv))
+                p = V[v] + a * V[v] / np.hypot(*V[v])
+                role, vert, edge = "active", v, -1
+            else:
+                e = int(rng.integers(nv))
+                t = V[(e + 1) % nv] - V[e]
+                nrm = np.array([t[1], -t[0]]) / np.hypot(*t)
+                u = 0.5 if q == 1 else float(rng.uniform(0.1, 0.9))
+                p = V[e] + u * t + a * nrm
+                role, vert, edge = "passive", -1, e
+            f = rng.normal(size=2) * 2.0e3
+            pg = Rm @ p + (x0, y0)
+            fg = Rm @ f
+            partner = -3 if (q == 3 and role == "active") else pid % n + 1
+            rows.append((pid, partner, pg[0], pg[1], fg[0], fg[1], role, vert, edge, 1e-6))
+    cols = {k: [r[i] for r in rows] for i, k in enumerate(D.CONTACT_COLUMNS)}
+    return D.ContactDump(
+        timestep=7, time=7e-5, material=MATERIAL, quasistatic=dict(flag=1),
+        shapes=[disk(R), octa], walls={-3: ("ylo", 0.0)},
+        particles=dict(id=ids, shape=[2] * n, x=xs, y=ys, theta=ths), contacts=cols)
+
+
+def _reference(path, h5):
+    """Per particle, the library's StressSolver.stress() on the dump's rows (the command's
+    pre-batch path, independent of pybsem.stress): {pid: (sigma local, LoadImbalance,
+    load scale)} at the points the command stored."""
+    from pybsem.geometry import Disk, Spheropolygon
+    from pybsem.solver import StressSolver
+
+    d = D.read_dump(path)
+    th = d.material["thickness"]
+    solvers, out = {}, {}
+    with h5py.File(h5) as f:
+        for pid in f["dumps/0/ids"][:]:
+            shape = d.shape_of(pid)
+            if shape.name not in solvers:
+                geom = (Disk(shape.sphero_radius, n_elements=300) if shape.is_disk
+                        else Spheropolygon(shape.vertices, shape.sphero_radius))
+                solvers[shape.name] = (StressSolver(geom, warn_imbalance=None),
+                                       f[f"shapes/{shape.name}/points"][:])
+            sv, pts = solvers[shape.name]
+            lc = d.local_frame(pid)
+            fl = np.asarray(lc.forces) / th
+            if len(lc):
+                sig, info = sv.stress(pts, forces=fl, at=lc.points, roles=list(lc.role),
+                                      vertices=lc.vertex, edges=lc.edge, return_info=True)
+            else:
+                sig, info = np.zeros((pts.shape[0], 3)), None
+            out[int(pid)] = (sig, info, float(np.hypot(*fl.T).sum()) if len(lc) else 1.0)
+    return out
+
+
+def test_batches_match_per_particle_stress(tmp_path, monkeypatch, capsys):
+    """The batched command (StressSolver.stress_many per shape and dump) gives what a loop
+    of stress() calls gives, to 1e-12 of each particle's scale: sigma to its largest
+    component, the imbalance attributes to its load (their values are differences of
+    nearly equal sums); and the batch size changes no bit of the file."""
+    need_solver()
+    from pybsem import stress as S
+    from test_dump import small_packing
+
+    D.write_dump(tmp_path / "pack.dump", octagon_pack_dump())
+    D.write_dump(tmp_path / "small.dump", small_packing())
+    for name in ("pack", "small"):
+        dump = tmp_path / f"{name}.dump"
+        outs = {}
+        for bmax in (4, S.BATCH_MAX):
+            monkeypatch.setattr(S, "BATCH_MAX", bmax)
+            outs[bmax] = tmp_path / f"{name}_{bmax}.h5"
+            assert S.main([str(dump), "-o", str(outs[bmax]), "--grid", "13"]) == 0
+            err = capsys.readouterr().err
+            nb = -(-23 // bmax) if name == "pack" else None
+            if nb:
+                assert f"in {nb} batch(es)" in err, err
+        ref = _reference(dump, outs[4])
+        with h5py.File(outs[4]) as fa, h5py.File(outs[S.BATCH_MAX]) as fb:
+            ids = list(fa["dumps/0/ids"][:])
+            assert ids == sorted(ref)
+            for pid in ids:
+                ga, gb = fa[f"dumps/0/particles/{pid}"], fb[f"dumps/0/particles/{pid}"]
+                for k in ga:
+                    assert np.array_equal(ga[k][()], gb[k][()]), (name, pid, k)
+                for k in ga.attrs:
+                    assert np.array_equal(ga.attrs[k], gb.attrs[k]), (name, pid, k)
+                sig, info, load = ref[pid]
+                scale = max(np.abs(sig).max(), 1e-300)
+                assert np.allclose(ga["sigma"][:], sig, rtol=0, atol=1e-12 * scale), pid
+                sg = rot_tensor(sig, ga.attrs["theta"])
+                assert np.allclose(ga["sigma_global"][:], sg, rtol=0, atol=1e-12 * scale)
+                if info is None:  # no contacts
+                    assert ga.attrs["ncontacts"] == 0 and not np.any(ga["sigma"][:])
+                    assert ga.attrs["imbalance_relative"] == 0.0
+                    continue
+                Rb = paper_shapes()[3].bounding_radius
+                tol = 1e-12 * load
+                assert np.allclose(ga.attrs["imbalance_force_local"], info.force, rtol=0,
+                                   atol=tol), pid
+                assert abs(ga.attrs["imbalance_moment"] - info.moment) < tol * Rb, pid
+                assert abs(ga.attrs["imbalance_relative"] - info.relative) < 1e-12, pid
+                c, s = math.cos(ga.attrs["theta"]), math.sin(ga.attrs["theta"])
+                cf = np.array([[c, -s], [s, c]]) @ info.contact_force
+                assert np.allclose(ga.attrs["contact_force_sum"], cf, rtol=0, atol=tol)
+                assert abs(ga.attrs["contact_moment_sum"] - info.contact_moment) < tol * Rb
+        if name == "pack":
+            rel = [ref[p][1].relative for p in ref if ref[p][1] is not None]
+            assert min(rel) > 0.01  # not balanced: the attributes are compared for real
+
+
+# ------------------------------------------------------------- memory guard, warnings
+
+
+def _one_error_line(r, *needles):
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    errs = [ln for ln in lines if ln.startswith("python -m pybsem.stress: error: ")]
+    assert len(errs) == 1, r.stderr
+    assert "Traceback" not in r.stderr and "ValueError" not in r.stderr, r.stderr
+    for n in needles:
+        assert n in errs[0], (n, errs[0])
+    return errs[0]
+
+
+def test_memory_guard_is_a_clean_error(tmp_path):
+    """The BEM's memory refusal (set-up or point operator) -> exit 1, one line naming the
+    shape and the options that help; the previous output untouched, nothing left."""
+    need_solver()
+    D.write_dump(tmp_path / "d.dump", disk_dump())
+    D.write_dump(tmp_path / "p.dump", patch_dump())
+    out = tmp_path / "out.h5"
+    out.write_bytes(b"previous results")
+    r = run_cli(tmp_path / "d.dump", "-o", out, "--max-memory", "1k")
+    _one_error_line(r, "shape 'disk'", "300 boundary elements", "--disk-elements",
+                    "--max-memory")
+    assert r.returncode == 1
+    r = run_cli(tmp_path / "p.dump", "-o", out, "--particles", "1", "--max-memory", "1k")
+    line = _one_error_line(r, "shape 'octagon'", "--element-length (now the sphero-radius")
+    assert r.returncode == 1 and "element_length=" not in line
+    # the set-up of the octagon (~5 MiB) fits in 8 MiB, its 41-grid operator (~20 MiB) not
+    r = run_cli(tmp_path / "p.dump", "-o", out, "--particles", "1", "--grid", "41",
+                "--max-memory", "8M")
+    _one_error_line(r, "shape 'octagon'", "stress operator", "--grid (now 41)",
+                    "--element-length")
+    assert r.returncode == 1
+    r = run_cli(tmp_path / "d.dump", "-o", out, "--max-memory", "lots")
+    assert r.returncode == 2 and "--max-memory" in r.stderr
+    assert out.read_bytes() == b"previous results"
+    assert sorted(os.listdir(tmp_path)) == ["d.dump", "out.h5", "p.dump"]
+
+
+def _warning_lines(stderr, cls):
+    return [ln for ln in stderr.splitlines() if f"({cls}):" in ln]
+
+
+def _check_warning_lines(stderr, cls, per_shape):
+    """Each shape's warnings of class cls: one readable line each, no Python display."""
+    assert "Warning: " not in stderr and "warnings.warn" not in stderr, stderr
+    assert ".py:" not in stderr, stderr
+    lines = _warning_lines(stderr, cls)
+    for ln in lines:
+        assert ln.startswith("python -m pybsem.stress: warning: shape '"), ln
+    for name, n in per_shape.items():
+        assert sum(ln.startswith(f"python -m pybsem.stress: warning: shape '{name}' ")
+                   for ln in lines) == n, (name, stderr)
+    assert len(lines) == sum(per_shape.values()), stderr
+    return lines
+
+
+def test_accuracy_warnings_one_line_per_shape(tmp_path):
+    """--scheme constant on the grid (its outer points are outside the trusted core): one
+    AccuracyWarning line per shape, however many dumps and batches; in the command's
+    terms (options, not keyword arguments)."""
+    need_solver()
+    D.write_dump(tmp_path / "a_1.dump", disk_dump())
+    D.write_dump(tmp_path / "a_2.dump", disk_dump(thetas=(0.1, 0.2)))
+    D.write_dump(tmp_path / "p.dump", patch_dump())
+    r = run_cli(tmp_path / "a_1.dump", tmp_path / "a_2.dump", tmp_path / "p.dump", "-o",
+                tmp_path / "c.h5", "--scheme", "constant", "--grid", "9", "-q")
+    assert r.returncode == 0, r.stderr
+    lines = _check_warning_lines(r.stderr, "AccuracyWarning", {"disk": 1, "octagon": 1})
+    for ln in lines:
+        assert "--scheme quadratic" in ln and "scheme='" not in ln, ln
+    # the quadratic scheme (the default) does not warn
+    r = run_cli(tmp_path / "a_1.dump", "-o", tmp_path / "q.h5", "--grid", "9", "-q")
+    assert r.returncode == 0 and "AccuracyWarning" not in r.stderr, r.stderr
+    # a disk of 5 constant elements: the constructor's warning too (a second line),
+    # advising the disk's option
+    r = run_cli(tmp_path / "a_1.dump", "-o", tmp_path / "c5.h5", "--scheme", "constant",
+                "--disk-elements", "5", "--grid", "9", "-q")
+    assert r.returncode == 0, r.stderr
+    lines = _check_warning_lines(r.stderr, "AccuracyWarning", {"disk": 2})
+    assert "below 8 elements" in lines[0] and "more --disk-elements" in lines[0], lines[0]
+    if shutil.which("mpiexec") is not None:
+        pytest.importorskip("mpi4py")
+        # 2 ranks: each shape's line once, from the rank that computed it
+        r = run_cli(tmp_path / "a_1.dump", tmp_path / "a_2.dump", tmp_path / "p.dump",
+                    "-o", tmp_path / "c2.h5", "--scheme", "constant", "--grid", "9", "-q",
+                    mpi=2)
+        assert r.returncode == 0, r.stderr
+        _check_warning_lines(r.stderr, "AccuracyWarning", {"disk": 1, "octagon": 1})
+
+
+def test_outside_warning_one_line(tmp_path, monkeypatch, capsys):
+    """Evaluation points outside the BEM boundary (forced here: the command keeps only
+    inside points) give one OutsideWarning line per shape, with NaN stored there."""
+    need_solver()
+    from pybsem import stress as S
+
+    D.write_dump(tmp_path / "a_1.dump", disk_dump())
+    D.write_dump(tmp_path / "a_2.dump", disk_dump(thetas=(0.1, 0.2)))
+    monkeypatch.setattr(S.ShapeOperator, "_inside",
+                        lambda self, pts: np.hypot(*pts.T) < 1.2 * self.shape.bounding_radius)
+    out = tmp_path / "o.h5"
+    assert S.main([str(tmp_path / "a_1.dump"), str(tmp_path / "a_2.dump"), "-o", str(out),
+                   "--grid", "9", "-q"]) == 0
+    err = capsys.readouterr().err
+    (line,) = _check_warning_lines(err, "OutsideWarning", {"disk": 1})
+    assert "evaluation points are outside the BEM boundary" in line
+    assert "outside='raise'" not in line and "solver." not in line, line
+    with h5py.File(out) as f:
+        sig = f["dumps/0/particles/1/sigma"][:]
+        assert np.isnan(sig).any() and not np.isnan(sig).all()
