@@ -7,6 +7,7 @@
 #ifndef BSEM_CONTACT_GEOMETRY_H
 #define BSEM_CONTACT_GEOMETRY_H
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -123,6 +124,9 @@ struct PairContactError {
   int dir;        // as in PairContact
   int vertex;     // the offending vertex of the first particle
   bool inside;    // strictly inside (true) or exactly on the core boundary (false)
+  // two disks with delta > min(R1, R2) (contact-model.md 6): the centre of the smaller
+  // disk (equal radii: P's) is inside the other; dir = 0: P's centre inside Q, 1: Q's in P
+  bool disk_in_disk = false;
 };
 
 /* Every contact between P and Q by the rules of contact-model.md 2 (version 2), in the
@@ -135,8 +139,9 @@ struct PairContactError {
    cb(const PairContact &) is called for each contact. xyP: P's global core (nP vertices),
    sP its centroid, rcP = max_v |v| (the core's circumradius about sP), aP its
    sphero-radius; same for Q. Returns true, or false with `err` filled when a tested vertex
-   is strictly inside the other's core or on it (d = 0), whether or not it overlaps (no
-   callback after that). The per-vertex prefilter |X - s| > (rc + a1 + a2)(1 + 1e-9) only
+   is strictly inside the other's core or on it (d = 0), whether or not it overlaps, or two
+   disks overlap by more than the smaller radius (err.disk_in_disk); no callback after
+   that. The per-vertex prefilter |X - s| > (rc + a1 + a2)(1 + 1e-9) only
    skips vertices whose overlap is provably negative and that cannot be inside the core
    (the core lies within rc of its centroid). */
 template <class CB>
@@ -174,6 +179,13 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
         return false;
       }
       if (!(a1 + a2 - f.d > 0.0)) continue;
+      if (n1 == 1 && n2 == 1 && a1 + a2 - f.d > std::min(a1, a2)) {
+        err.dir = (a2 < a1) ? 1 : 0;    // the smaller disk's centre is inside the other
+        err.vertex = 0;
+        err.inside = true;
+        err.disk_in_disk = true;
+        return false;
+      }
       PairContact c;
       c.dir = dir;
       c.v = v;

@@ -5,6 +5,7 @@
 #include "fix_bsem_shape.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "force.h"
@@ -34,7 +35,7 @@ inline double damped(double fv, double vel, double alpha, double gm)
 }    // namespace
 
 FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr)
+    Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr), warned(false)
 {
   int iarg = 3;
   while (iarg < narg) {
@@ -82,6 +83,11 @@ void FixBsemNVE2D::init()
   reset_dt();
 }
 
+void FixBsemNVE2D::setup(int)
+{
+  warned = false;    // the displacement warning is given once per run
+}
+
 void FixBsemNVE2D::reset_dt()
 {
   dtv = update->dt;
@@ -96,7 +102,10 @@ void FixBsemNVE2D::initial_integrate(int)
   double *rmass = atom->rmass;
   double *theta = fshape->theta_vector();
   const int *mask = atom->mask;
+  const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
+  double smax = 0.0;    // the largest (|v| + |omega| r) dt of this step (contact-model.md 6)
+  int imax = -1;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const double m = rmass[i];
@@ -111,7 +120,70 @@ void FixBsemNVE2D::initial_integrate(int)
     x[i][0] += dtv * v[i][0];
     x[i][1] += dtv * v[i][1];
     theta[i] += dtv * omega[i][2];
+    const double s = (std::sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1]) +
+                      std::fabs(omega[i][2]) * radius[i]) * dtv;
+    const double sv = (s == s) ? s : HUGE_VAL;    // a NaN velocity: the largest
+    if (imax < 0 || sv > smax) {
+      smax = sv;
+      imax = i;
+    }
   }
+  check_displacement(smax, imax);
+}
+
+/* contact-model.md 6: two particles close by at most 2 s_max per step. 2 s_max > a_min/2:
+   a warning once per run; 2 s_max > w_min/2: an error (they may pass through each other).
+   Collective: every rank calls it every step. */
+void FixBsemNVE2D::check_displacement(double smax_local, int imax)
+{
+  struct {
+    double value;
+    int rank;
+  } in, out;
+  in.value = (imax < 0) ? -1.0 : smax_local;    // -1: no integrated atom on this rank
+  in.rank = comm->me;
+  // the one reduction per step (serial runs skip it)
+  if (comm->nprocs > 1)
+    MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
+  else
+    out = in;
+  const double amin = fshape->min_sphero_radius(), wmin = fshape->min_width();
+  const double s2 = 2.0 * out.value;
+  const bool bad = s2 > 0.5 * wmin;
+  if (!bad && (warned || !(s2 > 0.5 * amin))) return;
+
+  // the particle: id, |v|, |omega|, r from its owner
+  double info[4] = {0.0, 0.0, 0.0, 0.0};
+  if (comm->me == out.rank && imax >= 0) {
+    const double *vi = atom->v[imax];
+    info[0] = (double) atom->tag[imax];
+    info[1] = std::sqrt(vi[0] * vi[0] + vi[1] * vi[1]);
+    info[2] = std::fabs(atom->omega[imax][2]);
+    info[3] = atom->radius[imax];
+  }
+  if (comm->nprocs > 1) MPI_Bcast(info, 4, MPI_DOUBLE, out.rank, world);
+  const double speed = info[1] + info[2] * info[3];    // |v| + |omega| r
+  // the time steps that keep 2 (|v| + |omega| r) dt below w_min/2 and a_min/2
+  const double dt_err = (speed > 0.0) ? 0.25 * wmin / speed : 0.0;
+  const double dt_warn = (speed > 0.0) ? 0.25 * amin / speed : 0.0;
+  if (bad)
+    error->all(FLERR,
+               "Fix bsem/nve2d: particle {} moves {:.6g} m in one step at step {} (|v| = {:.6g} "
+               "m/s, |omega| = {:.6g} rad/s, bounding radius {:.6g} m, dt = {:.6g} s): two such "
+               "particles close by 2 s = {:.6g} m > w_min/2 = {:.6g} m per step and can pass "
+               "through each other (w_min the narrowest particle width); reduce the timestep "
+               "below {:.6g} s (below {:.6g} s for overlaps under a_min)",
+               (long long) info[0], out.value, update->ntimestep, info[1], info[2], info[3],
+               update->dt, s2, 0.5 * wmin, dt_err, dt_warn);
+  warned = true;
+  if (comm->me == 0)
+    error->warning(FLERR,
+                   "Fix bsem/nve2d: particle {} moves {:.6g} m in one step at step {} (|v| = "
+                   "{:.6g} m/s, |omega| = {:.6g} rad/s, dt = {:.6g} s): 2 s = {:.6g} m > a_min/2 "
+                   "= {:.6g} m, so a collision may overlap by more than the sphero-radius; "
+                   "reduce the timestep below {:.6g} s (warned once per run)",
+                   (long long) info[0], out.value, update->ntimestep, info[1], info[2],
+                   update->dt, s2, 0.5 * amin, dt_warn);
 }
 
 void FixBsemNVE2D::final_integrate()

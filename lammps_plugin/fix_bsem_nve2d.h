@@ -4,7 +4,10 @@
    theta (d_theta of fix bsem/shape), vx, vy, omega_z, with Cundall's local damping and a
    viscous drag D(f, v) = f - alpha |f| sign(v) - gamma m v (torque: - gamma I omega), v the
    velocity before each half-kick, applied inside the update (atom->f and atom->torque are
-   not changed). vz, omega_x, omega_y are set to zero. */
+   not changed). vz, omega_x, omega_y are set to zero.
+   After the drift, the per-step displacement check of contact-model.md 6: s_max = max_i
+   (|v_i| + |omega_i| r_i) dt over all ranks (one MPI_Allreduce of a (double, int) pair per
+   step); a warning once per run if 2 s_max > a_min / 2, an error if 2 s_max > w_min / 2. */
 #ifdef FIX_CLASS
 // clang-format off
 FixStyle(bsem/nve2d,FixBsemNVE2D);
@@ -26,6 +29,7 @@ class FixBsemNVE2D : public Fix {
   void init() override;
   void initial_integrate(int) override;
   void final_integrate() override;
+  void setup(int) override;
   void reset_dt() override;
   double damp_local() const { return alpha; }
   double damp_viscous() const { return gamma; }
@@ -34,6 +38,8 @@ class FixBsemNVE2D : public Fix {
   double alpha, gamma;
   double dtv, dtf;
   FixBsemShape *fshape;
+  bool warned;    // the displacement warning of this run was given
+  void check_displacement(double smax_local, int imax);
 };
 
 }    // namespace LAMMPS_NS

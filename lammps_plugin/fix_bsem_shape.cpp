@@ -30,7 +30,7 @@ const char *const HIST_NAME = "bsem_history";       // d2_bsem_history
 
 FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), rho(0.0), thick(1.0), nslots(ContactHistory::DEFAULT_SLOTS), a_min(0.0),
-    m_min(0.0), rb_max(0.0), ishape(-1), itheta(-1), ihist(-1)
+    m_min(0.0), rb_max(0.0), w_min(0.0), ishape(-1), itheta(-1), ihist(-1)
 {
   if (narg < 5) utils::missing_cmd_args(FLERR, "fix bsem/shape", error);
   if (igroup != 0)
@@ -71,9 +71,11 @@ FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
   }
 
   a_min = std::numeric_limits<double>::max();
+  w_min = std::numeric_limits<double>::max();
   rb_max = 0.0;
   for (const auto &s : shapes) {
     a_min = std::min(a_min, s.sphero_radius);
+    w_min = std::min(w_min, bsem_shape_width(s));
     rb_max = std::max(rb_max, s.bounding_radius);
   }
 
@@ -181,7 +183,7 @@ void FixBsemShape::apply_properties()
   const int nlocal = atom->nlocal;
   const int ns = nshapes();
   double amin = std::numeric_limits<double>::max(), mmin = std::numeric_limits<double>::max();
-  double rbmax = 0.0;
+  double rbmax = 0.0, wmin = std::numeric_limits<double>::max();
   for (int i = 0; i < nlocal; i++) {
     const int k = sh[i];
     if (k < 1 || k > ns)
@@ -193,16 +195,20 @@ void FixBsemShape::apply_properties()
     rmass[i] = rho * s.area * thick;
     radius[i] = s.bounding_radius;
     amin = std::min(amin, s.sphero_radius);
+    wmin = std::min(wmin, bsem_shape_width(s));
     rbmax = std::max(rbmax, s.bounding_radius);
     mmin = std::min(mmin, rmass[i]);
   }
   MPI_Allreduce(&amin, &a_min, 1, MPI_DOUBLE, MPI_MIN, world);
   MPI_Allreduce(&mmin, &m_min, 1, MPI_DOUBLE, MPI_MIN, world);
   MPI_Allreduce(&rbmax, &rb_max, 1, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(&wmin, &w_min, 1, MPI_DOUBLE, MPI_MIN, world);
   if (atom->natoms == 0) {    // no atoms: the file's extremes
     a_min = std::numeric_limits<double>::max();
+    w_min = std::numeric_limits<double>::max();
     for (const auto &s : shapes) {
       a_min = std::min(a_min, s.sphero_radius);
+      w_min = std::min(w_min, bsem_shape_width(s));
       rb_max = std::max(rb_max, s.bounding_radius);
     }
     m_min = 0.0;

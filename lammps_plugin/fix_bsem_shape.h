@@ -55,6 +55,7 @@ class FixBsemShape : public Fix {
   double min_sphero_radius() const { return a_min; }    // over the shapes in use (all atoms)
   double min_mass() const { return m_min; }             // over all atoms (after apply_properties)
   double max_bounding_radius() const { return rb_max; } // over the shapes in use
+  double min_width() const { return w_min; }            // bsem_shape_width, shapes in use
   double thickness() const { return thick; }
   double density() const { return rho; }
   const std::string &file() const { return path; }
@@ -68,7 +69,7 @@ class FixBsemShape : public Fix {
   double rho, thick;
   int nslots;
   std::vector<BsemShape> shapes;
-  double a_min, m_min, rb_max;
+  double a_min, m_min, rb_max, w_min;
   std::string id_props, id_hist;
   int ishape, itheta, ihist;
   void find_indices();

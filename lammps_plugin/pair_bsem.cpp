@@ -424,6 +424,11 @@ void PairBsem::compute(int eflag, int vflag)
       if (!bsem::for_each_pair_contact(xyP, shP.nvertex, sP, vrc[P], aP, xyQ, shQ.nvertex, sQ,
                                        vrc[Q], aQ, on_contact, err)) {
         const int A = err.dir ? Q : P, B = err.dir ? P : Q;
+        if (err.disk_in_disk)
+          error->one(FLERR,
+                     "the centre of disk {} is inside disk {}: time step too large or kn too "
+                     "small",
+                     tag[A], tag[B]);
         error->one(FLERR,
                    "vertex {} of particle {} {} the core of particle {}: time step too "
                    "large or kn too small",

@@ -6,6 +6,7 @@
 #define BSEM_SHAPE_LIBRARY_H
 
 #include <stdexcept>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,26 @@ struct BsemShape {
   // number of edges: 0 for a disk, nvertex otherwise (a two-vertex shape has 0->1 and 1->0)
   int nedge() const { return nvertex == 1 ? 0 : nvertex; }
 };
+
+/* The particle width of contact-model.md 6: w = 2 (c + a), c the distance from the
+   centroid (the local origin) to the nearest edge line of the core; c = 0 for a disk and
+   a two-vertex shape (so a disk's w = 2R, a rounded segment's 2a). */
+inline double bsem_shape_width(const BsemShape &s)
+{
+  double c = 0.0;
+  if (s.nvertex >= 3) {
+    c = -1.0;
+    for (int e = 0; e < s.nvertex; e++) {
+      const int e1 = (e + 1 == s.nvertex) ? 0 : e + 1;
+      const double ex = s.x[e1] - s.x[e], ey = s.y[e1] - s.y[e];
+      // distance of the origin from the line of edge e (positive inside a CCW core)
+      const double dist = (s.x[e] * s.y[e1] - s.y[e] * s.x[e1]) / std::sqrt(ex * ex + ey * ey);
+      if (c < 0.0 || dist < c) c = dist;
+    }
+    if (c < 0.0) c = 0.0;
+  }
+  return 2.0 * (c + s.sphero_radius);
+}
 
 class BsemShapeError : public std::runtime_error {
  public:

@@ -1,6 +1,7 @@
 """pybsem.dem: single contacts against closed forms (contact-model.md sections 2-4, 6)."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -264,11 +265,61 @@ def test_time_step_refused():
 
 
 def test_large_overlap_counted_and_warned():
-    R = 0.02
-    sc = Scene([disk(R)], [0], [[0.0, R - 0.025]], 0.0, walls={"ylo": 0.0})
+    # a square pressed 1.25 a into a wall (its core past the line, its centre not): two
+    # vertex contacts beyond the sphero-radius, counted and warned (contract 6)
+    h, a = 0.01, 1e-3
+    sc = Scene([square(h, a)], [0], [[0.0, h + a - 1.25 * a]], 0.0, walls={"ylo": 0.0})
     with pytest.warns(RuntimeWarning, match="overlap beyond the sphero-radius"):
         sc.compute_forces()
-    assert sc.n_large_overlap == 1 and sc.max_overlap_ratio == pytest.approx(1.25)
+    assert sc.n_large_overlap == 2 and sc.max_overlap_ratio == pytest.approx(1.25)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_centre_past_a_wall_is_an_error(backend):
+    # contract 6: a centre with d <= 0 went through the wall (the plugin's fix bsem/wall
+    # message); a disk's overlap beyond R always means this
+    R = 0.02
+    sc = Scene([disk(R)], [0], [[0.0, -0.005]], 0.0, walls={"ylo": 0.0}, ids=[7],
+               backend=backend)
+    with pytest.raises(ContactError, match=r"the centre of particle 7 \(0.0, -0.005\) is on "
+                       r"the wrong side of the ylo wall at y = 0.0 at step 0: it went through "
+                       r"\(time step too large or kn too small\) or started there") as e:
+        sc.compute_forces()
+    assert e.value.code == 4 and e.value.j == -3
+    # the bar; and a crossing during a run, at the step where it happens
+    sc = Scene([disk(R)], [0], [[0.0, 0.0]], 0.0, bar=dict(y=0.0, mass=1.0), backend=backend)
+    with pytest.raises(ContactError, match="wrong side of the bar at y = 0.0 at step 0"):
+        sc.compute_forces()
+    sc = Scene([disk(R)], [0], [[0.0, R]], 0.0, velocity=[[0.0, -40.0]], walls={"ylo": 0.0},
+               kn=1e5, dt=1e-4, dt_safety=10.0, backend=backend)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(ContactError, match=r"wrong side of the ylo wall at y = 0.0 at step 6:"):
+            sc.run(100)
+    assert sc.step_count == 5
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_disk_centre_inside_disk_is_an_error(backend):
+    # contract 6: delta > min(R1, R2) between two disks (no core error can fire); the
+    # smaller disk is named first, equal radii: the lower id
+    sc = Scene([disk(0.02), disk(0.01)], [0, 1], [[0.0, 0.0], [0.019, 0.0]], 0.0, ids=[3, 5],
+               backend=backend)
+    with pytest.raises(ContactError, match=r"the centre of disk 5 is inside disk 3: time step "
+                       r"too large or kn too small") as e:
+        sc.compute_forces()
+    assert e.value.code == 3
+    sc = Scene([disk(0.02)] * 2, [0, 1], [[0.0, 0.0], [0.0199, 0.0]], 0.0, ids=[8, 2],
+               backend=backend)
+    with pytest.raises(ContactError, match="the centre of disk 2 is inside disk 8"):
+        sc.compute_forces()
+    # just below the limit (delta = 0.995 R): a force, no error; between disks the error
+    # replaces the overlap warning
+    sc = Scene([disk(0.02)] * 2, [0, 1], [[0.0, 0.0], [0.0201, 0.0]], 0.0, backend=backend)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = sc.compute_forces()
+    assert r.force[1, 0] == pytest.approx(KN * 0.0199, rel=1e-9)
 
 
 def test_shape_index_one_based_and_ids():

@@ -241,3 +241,54 @@ def test_quasistatic_defaults_and_energy_parts():
     e = sc.energy(parts=True)
     assert e["kinetic_translation"] == pytest.approx(0.5 * sc.mass[0] * 1e-6)
     assert e["total"] == pytest.approx(e["kinetic_translation"])
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_displacement_check_warns_once_then_stops(backend):
+    """Contract 6: after the drift, s = (|v| + |omega| r) dt; 2 s > a_min/2 warns once per
+    run, 2 s > w_min/2 is an error naming the particle, its speed, dt and the dt to use."""
+    import warnings
+
+    from pybsem.dem import ContactError
+    from pybsem.dem.scene import shape_width
+
+    R, dt = 0.02, 1e-5        # a disk: a = R, w = 2R
+    assert shape_width(disk(R)) == 2 * R
+    assert shape_width(square(0.01, 1e-3)) == pytest.approx(0.022, rel=1e-14)
+    # 2 v dt = 0.012 > a/2 = 0.01: one warning for the whole run
+    sc = Scene([disk(R)], [0], [[0.0, 0.0]], 0.0, velocity=[[600.0, 0.0]], dt=dt,
+               backend=backend, ids=[4])
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        sc.run(5)
+    msgs = [str(x.message) for x in w]
+    assert len(msgs) == 1, msgs
+    assert msgs[0].startswith("particle 4 moves 0.006 m in one step at step 1 (|v| = 600 m/s")
+    assert "reduce the timestep below 8.33333e-06 s (warned once per run)" in msgs[0]
+    assert sc.step_count == 5 and sc.w_min == 2 * R
+    # below the warning threshold: silent
+    sc = Scene([disk(R)], [0], [[0.0, 0.0]], 0.0, velocity=[[0.0, 499.0]], dt=dt, backend=backend)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc.run(3)
+    # 2 v dt = 0.022 > w/2 = 0.02: stopped at the first step, after the drift
+    sc = Scene([disk(R)], [0], [[0.0, 0.0]], 0.0, velocity=[[0.0, -1100.0]], dt=dt,
+               backend=backend, ids=[4])
+    with pytest.raises(ContactError, match=r"particle 4 moves 0.011 m in one step at step 1 "
+                       r"\(\|v\| = 1100 m/s, \|omega\| = 0 rad/s, bounding radius 0.02 m, "
+                       r"dt = 1e-05 s\): two such particles close by 2 s = 0.022 m > w_min/2 = "
+                       r"0.02 m per step and can pass through each other") as e:
+        sc.run(5)
+    assert e.value.code == 5 and "reduce the timestep below 9.09091e-06 s" in str(e.value)
+    assert sc.step_count == 0
+    # rotation counts with the bounding radius: a square (w = 0.022, r = 0.01 sqrt 2 + a)
+    sq = square(0.01, 1e-3)
+    w_om = 0.3 * 0.022 / (sq.bounding_radius * dt)   # 2 s = 0.6 w > w/2
+    sc = Scene([sq], [0], [[0.0, 0.0]], 0.0, omega=[w_om], dt=dt, backend=backend)
+    with pytest.raises(ContactError, match="can pass through each other"):
+        sc.run(2)
+    # a NaN velocity is an error, not a silent NaN run
+    sc = Scene([disk(R)], [0], [[0.0, 0.0]], 0.0, velocity=[[float("nan"), 0.0]], dt=dt,
+               backend=backend)
+    with pytest.raises(ContactError, match="moves inf m in one step"):
+        sc.run(1)

@@ -72,6 +72,20 @@ CASES = [
      "keyword damp_viscous needs a value"),
     ("nve2d_bad_keyword", base() + physics() + "fix v2 all bsem/nve2d drag 1\n",
      "unknown keyword drag (known: damp_local damp_viscous)"),
+    # the per-step displacement check (contact-model.md 6): a disk of R = 1 cm (w = 2 cm)
+    # at 6000 m/s, dt = 1e-6 s: 2 s = 1.2 cm > w/2, stopped at the first step
+    ("nve2d_displacement", base([(0.0, 0.0, DISK, 0.0, 6000.0, 0.0, 0.0)]) + physics() + "run 5\n",
+     "Fix bsem/nve2d: particle 1 moves 0.006 m in one step at step 1 (|v| = 6000 m/s, "
+     "|omega| = 0 rad/s, bounding radius 0.01 m, dt = 1e-06 s): two such particles close by "
+     "2 s = 0.012 m > w_min/2 = 0.01 m per step and can pass through each other (w_min the "
+     "narrowest particle width); reduce the timestep below 8.33333e-07 s (below 4.16667e-07 s "
+     "for overlaps under a_min)"),
+    # rotation counts with the bounding radius (square: w = 0.022 m, r = 0.01 sqrt 2 + 0.001)
+    ("nve2d_displacement_spin", base([(0.0, 0.0, SQUARE, 0.0, 0.0, 0.0, 400000.0)]) + physics()
+     + "run 5\n", "particle 1 moves 0.00605685 m in one step at step 1 (|v| = 0 m/s, |omega| = 400000 rad/s"),
+    # disk-disk pass-through (contact-model.md 6): delta > min(R1, R2)
+    ("disk_in_disk", base([(0.0, 0.0, DISK, 0.0), (0.009, 0.0, DISK, 0.0)]) + physics() + "run 0\n",
+     "the centre of disk 1 is inside disk 2: time step too large or kn too small"),
     # write_contact_dump
     ("dump_no_file", base() + physics() + "run 0\nwrite_contact_dump\n",
      "Illegal write_contact_dump command: expected 'write_contact_dump FILE'"),
@@ -144,3 +158,34 @@ def test_overlap_beyond_the_sphero_radius_warns(lmp, tmp_path):
                 + "fix w all bsem/wall ylo 0.0\nrun 0\n", tmp_path).check()
     assert "WARNING: fix w bsem/wall: 2 wall contact evaluations this run had an overlap beyond " \
            "the sphero-radius (largest delta/a = 1.5)" in r.output
+
+
+def test_displacement_warning_once_per_run(lmp, tmp_path):
+    """2 s > a_min/2 (a disk of R = 1 cm at 3000 m/s, dt = 1e-6 s: 2 s = 6 mm > 5 mm): one
+    warning per run, naming the particle, its speed, dt and the dt to use."""
+    write_shapes(tmp_path)
+    r = lmp.run(base([(0.0, 0.0, DISK, 0.0, 3000.0, 0.0, 0.0)]) + physics()
+                + "run 3\nrun 3\n", tmp_path).check()
+    msg = ("WARNING: Fix bsem/nve2d: particle 1 moves 0.003 m in one step at step 1 (|v| = 3000 "
+           "m/s, |omega| = 0 rad/s, dt = 1e-06 s): 2 s = 0.006 m > a_min/2 = 0.005 m, so a "
+           "collision may overlap by more than the sphero-radius; reduce the timestep below "
+           "8.33333e-07 s (warned once per run)")
+    assert msg in r.output, r.output[-3000:]
+    assert r.output.count("WARNING: Fix bsem/nve2d") == 2
+    assert "at step 4 (|v| = 3000" in r.output
+    # below the threshold: no warning
+    r = lmp.run(base([(0.0, 0.0, DISK, 0.0, 2400.0, 0.0, 0.0)]) + physics() + "run 3\n",
+                tmp_path).check()
+    assert "WARNING: Fix bsem/nve2d" not in r.output
+
+
+def test_displacement_error_is_collective(lmp, tmp_path):
+    """The fast particle is on one of two ranks: every rank stops with the same message (no
+    hang), naming the particle from its owner."""
+    write_shapes(tmp_path)
+    parts = [(-0.05, 0.0, DISK, 0.0), (0.05, 0.0, DISK, 0.0, 0.0, -6000.0, 0.0)]
+    script = base(parts).replace("processors * 1 1", "processors 2 1 1") + physics() + "run 5\n"
+    r = lmp.run(script, tmp_path, nprocs=2, timeout=120)
+    assert r.returncode != 0
+    assert "particle 2 moves 0.006 m in one step at step 1 (|v| = 6000 m/s" in r.output, \
+        r.output[-3000:]

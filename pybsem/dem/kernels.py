@@ -14,15 +14,20 @@ Data layout (built by :class:`pybsem.dem.scene.Scene`):
 - walls (W): ``w_id`` (1 xlo, 2 xhi, 3 ylo, 4 yhi), ``w_axis`` (0 x, 1 y), ``w_pos``,
   ``w_side`` (+1: particles on the side of larger coordinate);
 - ``bar`` (8,): present, y, v, mass, applied force, damping, total force, reaction;
-- ``params`` (7,): kn, kt, mu, damp_normal, damp_local, dt, damp_viscous; ``rules`` 0 = contract v1
+- ``params`` (9,): kn, kt, mu, damp_normal, damp_local, dt, damp_viscous, a_min, w_min; ``rules`` 0 = contract v1
   literally, 1 = "continuous" (see docs/reference-dem.md); ``update`` 1 to add v_t dt to xi;
 - history: ``h_keys`` (sorted int64), ``h_xi``;
 - contacts: ``ci`` (cap, 6) int64 = first index, second index or -wall id, vertex, kind,
   feature index, key; ``cf`` (cap, 10) float64 = px, py, nx, ny, delta, xi, fn, ft, fx, fy
   (the force on the first body; N points from the second body to the first);
-- ``err`` (4,) int64: code (0 ok, 1 vertex inside a core, 2 vertex on a core), vertex,
-  particle index, other particle index; ``stats`` (2,): number of evaluations of a
-  contact with delta > min(a_1, a_2), largest delta / min(a).
+- ``err`` (4,) int64: code (0 ok, 1 vertex inside a core, 2 vertex on a core, 3 the
+  centre of disk [2] inside disk [3], 4 the centre of particle [2] past wall [1] (its id),
+  5 the per-step displacement of particle [2] too large), vertex (code 4: the wall id),
+  particle index, other particle index (code 4: -wall id); ``stats`` (2,): number of
+  evaluations of a contact with delta > min(a_1, a_2), largest delta / min(a);
+- ``disp`` (12,): the per-step displacement check of contract section 6 (``params[7]`` =
+  a_min, ``params[8]`` = w_min): [0:6] the run's first warning (flag, steps done before
+  it, particle index, |v|, |omega|, s), [6:12] the same for the error.
 """
 
 from __future__ import annotations
@@ -167,6 +172,13 @@ def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_
                         err[3] = j
                         return nc, ci, cf
                     delta = ai + aj - d
+                    if ni == 1 and nj == 1 and delta > min(ai, aj):
+                        # contract 6: the centre of the smaller disk (equal: P's) is inside
+                        err[0] = 3
+                        err[1] = 0
+                        err[2] = j if aj < ai else i
+                        err[3] = i if aj < ai else j
+                        return nc, ci, cf
                     if delta > 0.0:
                         ux = (yx - xx) / d
                         uy = (yy - xy) / d
@@ -210,6 +222,26 @@ def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_
         ni = s_nv[si]
         ai = s_a[si]
         oi = p_off[i]
+        # contract 6: a centre on the wrong side of a line has gone through it
+        for k in range(nw + 1):
+            if k < nw:
+                axis = w_axis[k]
+                side = w_side[k]
+                c = w_pos[k]
+                wid = w_id[k]
+            else:
+                if bar[0] == 0.0:
+                    break
+                axis = 1
+                side = -1.0
+                c = bar[1]
+                wid = BAR_ID
+            if not side * (pos[i, axis] - c) > 0.0:
+                err[0] = 4
+                err[1] = wid
+                err[2] = i
+                err[3] = -wid
+                return nc, ci, cf
         for v in range(ni):
             xx = gv[oi + v, 0]
             xy = gv[oi + v, 1]
@@ -386,9 +418,49 @@ def _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt):
 
 
 @njit(cache=True)
+def displacement_check_nb(vel, omega, shp, s_rb, dt, a_min, w_min, disp, done, err):
+    """Contract 6, after the drift: s_max = max_i (|v_i| + |omega_i| r_i) dt (NaN: inf);
+    2 s_max > a_min / 2 records the run's first warning in disp[0:6], 2 s_max > w_min / 2
+    the error in disp[6:12] and err (code 5). Returns True on the error."""
+    smax = -1.0
+    imax = -1
+    for i in range(vel.shape[0]):
+        s = (math.sqrt(vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1])
+             + abs(omega[i]) * s_rb[shp[i]]) * dt
+        if s != s:
+            s = math.inf
+        if imax < 0 or s > smax:
+            smax = s
+            imax = i
+    if imax < 0:
+        return False
+    s2 = 2.0 * smax
+    k = -1
+    if s2 > 0.5 * w_min:
+        k = 6
+    elif s2 > 0.5 * a_min and disp[0] == 0.0:
+        k = 0
+    if k < 0:
+        return False
+    disp[k] = 1.0
+    disp[k + 1] = done
+    disp[k + 2] = imax
+    disp[k + 3] = math.sqrt(vel[imax, 0] * vel[imax, 0] + vel[imax, 1] * vel[imax, 1])
+    disp[k + 4] = abs(omega[imax])
+    disp[k + 5] = smax
+    if k == 6:
+        err[0] = 5
+        err[1] = -1
+        err[2] = imax
+        err[3] = -1
+        return True
+    return False
+
+
+@njit(cache=True)
 def run_steps_nb(nsteps, pos, theta, vel, omega, mass, inertia, ids, order, shp, s_off, s_nv,
                  s_verts, s_a, s_rb, p_off, gv, w_id, w_axis, w_pos, w_side, bar, params, rules,
-                 h_keys, h_xi, ci, cf, force, torque, err, stats):
+                 h_keys, h_xi, ci, cf, force, torque, err, stats, disp):
     """nsteps of velocity Verlet in the order of contract section 5. ``force``/``torque``/
     ``bar[6]`` must hold the forces of the previous evaluation. Returns (steps done, nc, ci,
     cf, h_keys, h_xi); steps done < nsteps on an error (err)."""
@@ -407,6 +479,8 @@ def run_steps_nb(nsteps, pos, theta, vel, omega, mass, inertia, ids, order, shp,
         if bar[0] != 0.0:
             bar[2] += hdt * bar[6] / bar[3]
             bar[1] += dt * bar[2]
+        if displacement_check_nb(vel, omega, shp, s_rb, dt, params[7], params[8], disp, s, err):
+            return s, nc, ci, cf, h_keys, h_xi
         nc, ci, cf, h_keys, h_xi = evaluate_nb(pos, theta, vel, omega, mass, ids, order, shp,
                                                s_off, s_nv, s_verts, s_a, s_rb, p_off, gv, w_id,
                                                w_axis, w_pos, w_side, bar, params, rules, 1,

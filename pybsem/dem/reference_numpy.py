@@ -25,7 +25,11 @@ def global_vertices_np(pos, theta, shp, s_off, s_nv, s_verts):
 
 
 class ContactError(RuntimeError):
-    """A vertex inside (or on) another particle's core (contract section 6)."""
+    """An extreme state of contract section 6 that stops the run. ``code``: 1 a vertex
+    inside another particle's core, 2 on it, 3 the centre of disk ``i`` inside disk ``j``,
+    4 the centre of particle ``i`` past a wall or the bar (``vertex`` = the wall id, ``j`` =
+    -wall id), 5 the per-step displacement of particle ``i`` too large (``vertex`` = ``j`` =
+    -1). ``i``, ``j`` are particle indices in the kernels, ids in what Scene raises."""
 
     def __init__(self, code, vertex, i, j, message=None):
         self.code, self.vertex, self.i, self.j = int(code), int(vertex), int(i), int(j)
@@ -72,6 +76,9 @@ def detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules):
             pq_vertex_of = {}
             if do_pq:
                 r, delta, p, N = _direction(Xi, Xj, ai, aj, i, j)
+                if ni == 1 and nj == 1 and delta[0] > min(ai, aj):
+                    # contract 6: the smaller disk's centre (equal radii: P's) is inside
+                    raise ContactError(3, 0, *((j, i) if aj < ai else (i, j)))
                 for v in range(ni):
                     if r["kind"][v] == KIND_VERTEX:
                         pq_vertex_of[v] = int(r["index"][v])
@@ -93,6 +100,9 @@ def detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules):
         i = order[a]
         ni, ai = s_nv[shp[i]], s_a[shp[i]]
         X = gv[p_off[i]:p_off[i] + ni]
+        for wid, axis, c, side in lines:
+            if not side * (pos[i, axis] - c) > 0.0:
+                raise ContactError(4, wid, i, -wid)  # contract 6: the centre went through
         for v in range(ni):
             for wid, axis, c, side in lines:
                 d = side * (X[v, axis] - c)
@@ -120,7 +130,7 @@ def evaluate_np(pos, theta, vel, omega, mass, ids, shp, s_off, s_nv, s_verts, s_
     the bar state array (8,) or None; ``history`` a dict key -> xi (not modified).
 
     Returns (ci, cf, force, torque, reaction, new_history, stats)."""
-    kn, kt, mu, zeta, _alpha, dt, _gamma = params
+    kn, kt, mu, zeta, _alpha, dt, _gamma = params[:7]
     n = pos.shape[0]
     gv = global_vertices_np(pos, theta, shp, s_off, s_nv, s_verts)
     rows = detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules)
@@ -183,6 +193,28 @@ def evaluate_np(pos, theta, vel, omega, mass, ids, shp, s_off, s_nv, s_verts, s_
     big = delta > amin
     stats = (int(big.sum()), float((delta / amin)[big].max()) if big.any() else 0.0)
     return ci, cf, force, torque, reaction, new_history, stats
+
+
+def displacement_check_np(vel, omega, rb, dt, a_min, w_min, disp, done):
+    """Contract 6 after the drift (the numba ``displacement_check_nb`` again): s_max =
+    max_i (|v_i| + |omega_i| r_i) dt, NaN as inf; fills disp[0:6] (the run's first
+    warning) or disp[6:12] and raises ContactError(5, -1, i, -1) on the error."""
+    if vel.shape[0] == 0:
+        return
+    speed = np.sqrt(vel[:, 0] * vel[:, 0] + vel[:, 1] * vel[:, 1])
+    s = (speed + np.abs(omega) * rb) * dt
+    s = np.where(np.isnan(s), np.inf, s)
+    i = int(np.argmax(s))
+    s2 = 2.0 * s[i]
+    if s2 > 0.5 * w_min:
+        k = 6
+    elif s2 > 0.5 * a_min and disp[0] == 0.0:
+        k = 0
+    else:
+        return
+    disp[k:k + 6] = [1.0, done, i, speed[i], abs(omega[i]), s[i]]
+    if k == 6:
+        raise ContactError(5, -1, i, -1)
 
 
 def damped(f, v, alpha, gamma=0.0, m=None):

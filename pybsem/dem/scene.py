@@ -15,7 +15,7 @@ from . import reference_numpy as R
 from .geometry import KIND_EDGE, KIND_VERTEX, KIND_WALL
 from .reference_numpy import ContactError
 
-__all__ = ["Scene", "ForceResult", "ContactError", "WALL_IDS", "CONTACT_DTYPE"]
+__all__ = ["Scene", "ForceResult", "ContactError", "WALL_IDS", "CONTACT_DTYPE", "shape_width"]
 
 #: wall ids of contract section 4 (the dump's partner column is -id)
 WALL_IDS = {"xlo": 1, "xhi": 2, "ylo": 3, "yhi": 4, "bar": 5}
@@ -50,6 +50,20 @@ class ForceResult:
     raw_int: np.ndarray
     raw_float: np.ndarray
     n_large_overlap: int = 0
+
+
+def shape_width(shape):
+    """The particle width of contract section 6: w = 2 (c + a), c the distance from the
+    centroid (the local origin) to the nearest edge line of the core, 0 for a disk and a
+    two-vertex shape."""
+    V = np.asarray(shape.vertices, np.float64)
+    a = float(shape.sphero_radius)
+    if V.shape[0] < 3:
+        return 2.0 * a
+    B = np.roll(V, -1, axis=0)
+    e = B - V
+    dist = (V[:, 0] * B[:, 1] - V[:, 1] * B[:, 0]) / np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+    return 2.0 * (max(float(dist.min()), 0.0) + a)
 
 
 def _as_shape(s, k):
@@ -170,6 +184,8 @@ class Scene:
         self._valid = False
         self._err = np.zeros(4, np.int64)
         self._stats = np.zeros(2)
+        self._disp = np.zeros(12)
+        self._w_min = min(shape_width(self.shapes[k]) for k in np.unique(shp)) if n else 0.0
         self.step_count = 0
         self.time = 0.0
         self.n_large_overlap = 0
@@ -237,6 +253,11 @@ class Scene:
     def a_min(self):
         return float(self._s_a[np.unique(self._shp)].min())
 
+    @property
+    def w_min(self):
+        """The smallest particle width in use (contract 6, :func:`shape_width`)."""
+        return float(self._w_min)
+
     def index_of(self, particle_id):
         return self._index[int(particle_id)]
 
@@ -278,18 +299,70 @@ class Scene:
 
     # ------------------------------------------------------------------ evaluation
     def _params(self):
+        a_min = self.a_min if self.n else 0.0
         return np.array([self.kn, self.kt, self.mu, self.damp_normal, self.damp_local, self.dt,
-                         self.damp_viscous])
+                         self.damp_viscous, a_min, self._w_min])
 
-    def _raise(self):
+    def _raise(self, step=None):
+        """Raise the ContactError of ``self._err`` (contract 6), at step ``step``."""
         code, v, i, j = (int(x) for x in self._err)
         self._err[:] = 0
-        what = "inside the core" if code == 1 else "on the core"
-        raise ContactError(code, v, self.ids[i], self.ids[j],
-                           f"vertex {v} of particle {self.ids[i]} {what} of particle "
-                           f"{self.ids[j]}: time step too large or kn too small")
+        step = self.step_count if step is None else int(step)
+        I = int(self.ids[i])
+        if code == 3:
+            J = int(self.ids[j])
+            msg = f"the centre of disk {I} is inside disk {J}: time step too large or kn too small"
+        elif code == 4:
+            J = j
+            name = WALL_NAMES[v]
+            if name == "bar":
+                where, ax, c = "the bar", "y", float(self._bar[1])
+            else:
+                where, ax, c = f"the {name} wall", name[0], float(self.walls[name])
+            x, y = (float(u) for u in self._pos[i])
+            msg = (f"the centre of particle {I} ({x!r}, {y!r}) is on the wrong side of {where} "
+                   f"at {ax} = {c!r} at step {step}: it went through (time step too large or kn "
+                   f"too small) or started there")
+        elif code == 5:
+            J = -1
+            d = self._disp[6:12]
+            msg = self._disp_message(d, step, error=True)
+        else:
+            J = int(self.ids[j])
+            what = "inside the core" if code == 1 else "on the core"
+            msg = (f"vertex {v} of particle {I} {what} of particle {J}: time step too large "
+                   f"or kn too small")
+        raise ContactError(code, v, I, J, msg)
 
-    def _evaluate(self, update):
+    def _disp_message(self, d, step, error):
+        """The displacement warning or error of contract 6 (d: a disp[0:6] or [6:12] row)."""
+        i = int(d[2])
+        v, w, s = float(d[3]), float(d[4]), float(d[5])
+        r = float(self._s_rb[self._shp[i]])
+        speed = v + w * r
+        a_min, w_min = self.a_min, self._w_min
+        dt_err = 0.25 * w_min / speed if speed > 0 else 0.0
+        dt_warn = 0.25 * a_min / speed if speed > 0 else 0.0
+        head = (f"particle {int(self.ids[i])} moves {s:.6g} m in one step at step {step} "
+                f"(|v| = {v:.6g} m/s, |omega| = {w:.6g} rad/s, bounding radius {r:.6g} m, "
+                f"dt = {self.dt:.6g} s)")
+        if error:
+            return (f"{head}: two such particles close by 2 s = {2 * s:.6g} m > w_min/2 = "
+                    f"{0.5 * w_min:.6g} m per step and can pass through each other (w_min the "
+                    f"narrowest particle width); reduce the timestep below {dt_err:.6g} s "
+                    f"(below {dt_warn:.6g} s for overlaps under a_min)")
+        return (f"{head}: 2 s = {2 * s:.6g} m > a_min/2 = {0.5 * a_min:.6g} m, so a collision "
+                f"may overlap by more than the sphero-radius; reduce the timestep below "
+                f"{dt_warn:.6g} s (warned once per run)")
+
+    def _warn_displacement(self, step0):
+        if self._disp[0]:
+            d = self._disp[0:6]
+            warnings.warn(self._disp_message(d, step0 + int(d[1]) + 1, error=False),
+                          RuntimeWarning, stacklevel=3)
+            self._disp[0] = 0.0
+
+    def _evaluate(self, update, step=None):
         params = self._params()
         rules = RULES[self.rules]
         if self.backend == "numba":
@@ -300,7 +373,7 @@ class Scene:
                 self._bar, params, rules, 1 if update else 0, self._h_keys, self._h_xi,
                 self._ci, self._cf, self._force, self._torque, self._err, self._stats)
             if self._err[0]:
-                self._raise()
+                self._raise(step)
             self._nc, self._ci, self._cf, self._h_keys, self._h_xi = nc, ci, cf, hk, hx
         else:
             hist = dict(zip(self._h_keys.tolist(), self._h_xi.tolist()))
@@ -312,7 +385,7 @@ class Scene:
                     self._walls, bar, params, rules, update, hist)
             except ContactError as e:
                 self._err[:] = [e.code, e.vertex, e.i, e.j]
-                self._raise()
+                self._raise(step)
             self._nc, self._ci, self._cf = ci.shape[0], ci, cf
             self._force[...] = f
             self._torque[...] = t
@@ -402,6 +475,9 @@ class Scene:
         self._ensure()
         if n <= 0:
             return
+        # the displacement check (contract 6) warns once per call, like once per LAMMPS run
+        self._disp[:] = 0.0
+        step0 = self.step_count
         if self.backend == "numba":
             done, nc, ci, cf, hk, hx = K.run_steps_nb(
                 n, self._pos, self._theta, self._vel, self._omega, self.mass, self.inertia,
@@ -409,19 +485,27 @@ class Scene:
                 self._s_a, self._s_rb, self._p_off, self._gv, self._w_id, self._w_axis,
                 self._w_pos, self._w_side, self._bar, self._params(), RULES[self.rules],
                 self._h_keys, self._h_xi, self._ci, self._cf, self._force, self._torque,
-                self._err, self._stats)
+                self._err, self._stats, self._disp)
             self._nc, self._ci, self._cf, self._h_keys, self._h_xi = nc, ci, cf, hk, hx
             self.step_count += done
             self.time += done * self.dt
             if self._err[0]:
                 self._valid = False
-                self._raise()
+                self._warn_displacement(step0)
+                self._warn_overlaps()
+                self._raise(self.step_count + 1)
         else:
-            for _ in range(n):
-                self._np_step()
+            try:
+                for k in range(n):
+                    self._np_step(k)
+            except ContactError:
+                self._warn_displacement(step0)
+                self._warn_overlaps()
+                raise
+        self._warn_displacement(step0)
         self._warn_overlaps()
 
-    def _np_step(self):
+    def _np_step(self, done=0):
         dt = self.dt
         hdt = 0.5 * dt
         al, ga = self.damp_local, self.damp_viscous
@@ -435,12 +519,17 @@ class Scene:
             b[2] += hdt * b[6] / b[3]
             b[1] += dt * b[2]
         try:
-            self._evaluate(update=True)
+            R.displacement_check_np(self._vel, self._omega, self._s_rb[self._shp], dt,
+                                    self.a_min, self._w_min, self._disp, done)
+        except ContactError as e:
+            self._valid = False
+            self._err[:] = [e.code, e.vertex, e.i, e.j]
+            self._raise(self.step_count + 1)
+        try:
+            self._evaluate(update=True, step=self.step_count + 1)
         except ContactError:
             self._valid = False
             raise
-        finally:
-            pass
         self._vel += hdt * R.damped(self._force, self._vel, al, ga, m) / m
         self._omega += hdt * R.damped(self._torque, self._omega, al, ga, inert) / inert
         if b[0]:
