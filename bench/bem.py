@@ -177,11 +177,53 @@ def memory_per_shape(shape, el, P):
     return dict(solver_mb=cur / 1e6, peak_mb=peak / 1e6)
 
 
+def rates_of(setups, mm):
+    peak = max(mm.values())
+    rates = []
+    for d in setups:
+        r = dict(elements=d["elements"],
+                 lu_gflops=d["lu_flops"] / d["lu_best_s"] / 1e9,
+                 x_solve_gflops=d["x_solve_flops"] / d["x_solve_best_s"] / 1e9,
+                 product_gflops=d["product_flops"] / d["product_best_s"] / 1e9)
+        r.update({k + "_frac": r[k] / (peak / 1e9) for k in list(r) if k.endswith("gflops")})
+        rates.append(r)
+    return rates
+
+
+def merge(paths, out):
+    """Pool passes: every time the smallest of the passes' medians (the load only adds),
+    the matmul rate the largest."""
+    ds = [json.load(open(p)) for p in paths]
+    base = ds[0]
+    for key in ("setups", "points"):
+        for i, d in enumerate(base[key]):
+            for other in ds[1:]:
+                o = other[key][i]
+                for k, v in o.items():
+                    if k.endswith("_s") and isinstance(v, (int, float)):
+                        d[k] = min(d[k], v)
+    mm = {}
+    for d in ds:
+        for n, v in d["matmul_flops"].items():
+            mm[n] = max(mm.get(n, 0.0), v)
+    base["matmul_flops"] = mm
+    base["rates"] = rates_of(base["setups"], mm)
+    base["merged_from"] = [dict(started=d.get("started"), load_start=d.get("load_start"),
+                                load_end=d.get("load_end")) for d in ds]
+    with open(out, "w") as f:
+        json.dump(base, f, indent=1)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "bem.json"))
+    ap.add_argument("--merge", nargs="+", metavar="JSON",
+                    help="only pool these result files into --output (smallest times)")
     a = ap.parse_args(argv)
+    if a.merge:
+        merge(a.merge, a.output)
+        return
     os.makedirs(os.path.dirname(a.output), exist_ok=True)
     rep = 2 if a.quick else 3
     shape = octagon()

@@ -338,8 +338,71 @@ def steps_for(n, quick):
     return max(100, s // 4) if quick else s
 
 
+def summarise(row, res):
+    """Medians over the runs res = {"ours": [...], "theirs": [...]} into row."""
+    nr = row["ranks"]
+    for style in ("ours", "theirs"):
+        good = [r for r in res[style] if r.get("ok")]
+        row[style] = dict(runs=res[style], n_ok=len(good))
+        if not good:
+            continue
+        row[style]["pss_median"] = statistics.median(r["pss"] for r in good)
+        # per CPU second (LAMMPS' "% CPU use": the share of the loop time the process was on
+        # a core; the machine is shared)
+        cpu = [r["pss"] / r["cpu_frac"] for r in good if r.get("cpu_frac")]
+        row[style]["pss_cpu_median"] = statistics.median(cpu) if cpu else None
+        row[style]["cpu_frac_median"] = statistics.median(
+            r["cpu_frac"] for r in good if r.get("cpu_frac")) if cpu else None
+        br = {}
+        for k in ("Pair", "Neigh", "Comm", "Modify", "Output", "Other"):
+            br[k] = statistics.median(r["breakdown"].get(k, 0.0) for r in good)
+        tot = sum(br.values())
+        row[style]["breakdown_pct"] = {k: 100 * v / tot for k, v in br.items()} if tot > 0 else {}
+        row[style]["neighbors"] = good[0]["neighbors"]
+        row[style]["mem_mb_max"] = good[0]["mem_mb_max"]
+        rss = [r["maxrss_mb"] for r in good if r.get("maxrss_mb")]
+        row[style]["maxrss_mb"] = statistics.median(rss) if rss else None
+        row[style]["s_per_step_median"] = statistics.median(r["loop"] / r["steps"] for r in good)
+        row[style]["us_per_neigh_pair_step"] = 1e6 * statistics.median(
+            r["breakdown"].get("Pair", 0.0) / r["steps"] / max(r["neighbors"] or 1, 1) * nr
+            for r in good)
+    # ratio: the median of the per-repeat ratios (interleaved pairs)
+    pairs = [(a["pss"], b["pss"]) for a, b in zip(res["ours"], res["theirs"])
+             if a.get("ok") and b.get("ok")]
+    row["ratio_median"] = statistics.median(a / b for a, b in pairs) if pairs else None
+    pc = [(a["pss"] / a["cpu_frac"], b["pss"] / b["cpu_frac"])
+          for a, b in zip(res["ours"], res["theirs"])
+          if a.get("ok") and b.get("ok") and a.get("cpu_frac") and b.get("cpu_frac")]
+    row["ratio_cpu_median"] = statistics.median(a / b for a, b in pc) if pc else None
+    row["pairs"] = len(pairs)
+    return row
+
+
+def merge(paths, out):
+    """Pool the runs of several result files (same sizes and ranks) and redo the medians."""
+    ds = [json.load(open(p)) for p in paths]
+    base = ds[0]
+    rows = []
+    for row in base["rows"]:
+        res = {"ours": [], "theirs": []}
+        for d in ds:
+            for r2 in d["rows"]:
+                if r2["N"] == row["N"] and r2["ranks"] == row["ranks"]:
+                    for st in res:
+                        res[st] += r2[st]["runs"]
+        new = summarise(dict(N=row["N"], ranks=row["ranks"], steps=row["steps"]), res)
+        new["contacts"] = row.get("contacts")
+        rows.append(new)
+    base["rows"] = rows
+    base["merged_from"] = [dict(started=d.get("started"), load_start=d.get("load_start"),
+                                load_end=d.get("load_end")) for d in ds]
+    with open(out, "w") as f:
+        json.dump(base, f, indent=1)
+
+
 def bench(sizes, ranks, repeats, quick, prep_steps, log=print):
     wd = workdir()
+    tag = time.strftime("%Y%m%d%H%M%S")    # logs of different passes do not overwrite
     rows = []
     for n in sizes:
         files, W, nx = scene_files(n, prep_steps, log)
@@ -348,7 +411,7 @@ def bench(sizes, ranks, repeats, quick, prep_steps, log=print):
             res = {"ours": [], "theirs": []}
             for rep in range(repeats):
                 for style in ("ours", "theirs"):
-                    base = os.path.join(wd, f"run_{style}_{n}_{nr}_{rep}")
+                    base = os.path.join(wd, f"run_{style}_{n}_{nr}_{rep}_{tag}")
                     if style == "ours":
                         inp_text_cache[base] = input_ours(files["ours"], files["theta"], n, nx,
                                                           W, steps)
@@ -368,41 +431,7 @@ def bench(sizes, ranks, repeats, quick, prep_steps, log=print):
                     log(f"  {style:6s} N={n:5d} ranks={nr} rep={rep}: "
                         f"{p['pss'] / 1e6:.3f} M particle-steps/s (loop {p['loop']:.2f} s, "
                         f"Pair {p['breakdown'].get('Pair', float('nan')):.2f} s, load {load:.1f})")
-            row = dict(N=n, ranks=nr, steps=steps)
-            for style in ("ours", "theirs"):
-                good = [r for r in res[style] if r.get("ok")]
-                row[style] = dict(runs=res[style], n_ok=len(good))
-                if good:
-                    row[style]["pss_median"] = statistics.median(r["pss"] for r in good)
-                    # per CPU second (LAMMPS' "% CPU use": the share of the loop time the
-                    # process was on a core; the machine is shared)
-                    cpu = [r["pss"] / r["cpu_frac"] for r in good if r.get("cpu_frac")]
-                    row[style]["pss_cpu_median"] = statistics.median(cpu) if cpu else None
-                    row[style]["cpu_frac_median"] = statistics.median(
-                        r["cpu_frac"] for r in good if r.get("cpu_frac")) if cpu else None
-                    br = {}
-                    for k in ("Pair", "Neigh", "Comm", "Modify", "Output", "Other"):
-                        br[k] = statistics.median(r["breakdown"].get(k, 0.0) for r in good)
-                    tot = sum(br.values())
-                    row[style]["breakdown_pct"] = {k: 100 * v / tot for k, v in br.items()} \
-                        if tot > 0 else {}
-                    row[style]["neighbors"] = good[0]["neighbors"]
-                    row[style]["mem_mb_max"] = good[0]["mem_mb_max"]
-                    row[style]["maxrss_mb"] = good[0].get("maxrss_mb")
-                    row[style]["s_per_step_median"] = statistics.median(
-                        r["loop"] / r["steps"] for r in good)
-                    row[style]["us_per_neigh_pair_step"] = (
-                        1e6 * statistics.median(r["breakdown"].get("Pair", 0.0) / r["steps"]
-                                                / max(r["neighbors"] or 1, 1) * nr
-                                                for r in good))
-            # ratio of medians, and the median of the per-repeat ratios (interleaved pairs)
-            pairs = [(a["pss"], b["pss"]) for a, b in zip(res["ours"], res["theirs"])
-                     if a.get("ok") and b.get("ok")]
-            row["ratio_median"] = statistics.median(a / b for a, b in pairs) if pairs else None
-            pc = [(a["pss"] / a["cpu_frac"], b["pss"] / b["cpu_frac"])
-                  for a, b in zip(res["ours"], res["theirs"])
-                  if a.get("ok") and b.get("ok") and a.get("cpu_frac") and b.get("cpu_frac")]
-            row["ratio_cpu_median"] = statistics.median(a / b for a, b in pc) if pc else None
+            row = summarise(dict(N=n, ranks=nr, steps=steps), res)
             row["contacts"] = count_contacts(n, prep_steps, log)
             rows.append(row)
             log(f"N={n} ranks={nr}: ours/theirs = {row['ratio_median']}, contacts "
@@ -454,7 +483,12 @@ def main(argv=None):
     ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "dem.json"))
     ap.add_argument("--reparse", metavar="JSON",
                     help="only add the CPU share from the logs to an existing result file")
+    ap.add_argument("--merge", nargs="+", metavar="JSON",
+                    help="only pool the runs of these result files into --output")
     a = ap.parse_args(argv)
+    if a.merge:
+        merge(a.merge, a.output)
+        return
     if a.reparse:
         reparse(a.reparse)
         return

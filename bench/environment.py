@@ -47,7 +47,9 @@ def main():
         "mpich          " + sh("pip show mpich 2>/dev/null | grep -i ^version"),
         "compiler       " + sh("g++ --version | head -1"),
         "valgrind       " + sh("valgrind --version"),
-        "pybsem commit  " + sh(f"git -C {REPO} rev-parse --short HEAD"),
+        "pybsem commit  " + sh(f"git -C {REPO} rev-parse --short HEAD")
+        + (f" (plugin measured: a build of commit {os.environ['PLUGIN_COMMIT']})"
+           if os.environ.get("PLUGIN_COMMIT") else ""),
     ]
     txt = "\n".join(lines)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)

@@ -74,7 +74,7 @@ def dem_table(d):
 
 
 def dem_scale_table(rows_all):
-    out = ["| style | ranks | N range | time per step ~ N^k: k | peak RSS (1 rank) ~ N^k: k | LAMMPS memory estimate ~ N^k: k | time per step at largest N | peak RSS at largest N |",
+    out = ["| style | ranks | N range | time per step ~ N^k: k (wall; CPU time) | peak RSS (1 rank) = a + b N (least squares) | RSS(N) - RSS(N_min) ~ N^k: k | time per step at largest N | peak RSS at largest N |",
            "|---|---|---|---|---|---|---|---|"]
     fits = {}
     for style in ("ours", "theirs"):
@@ -92,11 +92,14 @@ def dem_scale_table(rows_all):
             kt = fit_exponent(N, t)
             kc = fit_exponent(N, tc)
             km = fit_exponent(N, [m if m else float("nan") for m in mem]) if nr == 1 else None
-            lm = [r[style].get("mem_mb_max") or float("nan") for r in rows]
-            kl = fit_exponent(N, lm)
+            memtxt, kl = "-", None
+            if nr == 1 and all(mem):
+                bm, am = np.polyfit(N, mem, 1)
+                memtxt = f"{am:.0f} MB + {bm * 1e3:.2f} kB x N"
+                kl = fit_exponent(N[1:], [m - mem[0] for m in mem[1:]])
             fits[(style, nr)] = (N, t, mem, kt, km)
-            out.append(f"| {style} | {nr} | {N[0]}-{N[-1]} | {fmt(kt, '.2f')} (CPU time: {fmt(kc, '.2f')}) | "
-                       f"{fmt(km, '.2f') if km is not None else '-'} | {fmt(kl, '.2f')} | "
+            out.append(f"| {style} | {nr} | {N[0]}-{N[-1]} | {fmt(kt, '.2f')}; {fmt(kc, '.2f')} | "
+                       f"{memtxt} | {fmt(kl, '.2f') if kl is not None else '-'} | "
                        f"{fmt(t[-1] * 1e3, '.3g')} ms | "
                        f"{fmt(mem[-1], '.0f') + ' MB' if mem[-1] else '-'} |")
     return "\n".join(out), fits
@@ -124,6 +127,53 @@ def profile_table(p):
             fn = re.sub(r"\(.*", "", fn)
             out.append(f"| {t['pct']:.1f} | `{fn}` |")
         out.append("")
+    return "\n".join(out)
+
+
+def variants_table(v):
+    if not v:
+        return "(not measured)"
+    out = ["| N | default (24 slots) | 16 history slots | frictionless (no history) | frictionless / default | peak RSS default |",
+           "|---|---|---|---|---|---|"]
+    for r in v["rows"]:
+        g = lambda k: r.get(k, {}).get("pss_cpu_median")    # noqa: E731
+        d, s16, fr = g("default"), g("slots16"), g("frictionless")
+        out.append(f"| {r['N']} | {fmt(d / 1e6 if d else None)} | {fmt(s16 / 1e6 if s16 else None)} | "
+                   f"{fmt(fr / 1e6 if fr else None)} | {fmt(fr / d if d and fr else None, '.2f')} | "
+                   f"{fmt(r.get('default', {}).get('maxrss_mb'), '.0f')} MB |")
+    return "\n".join(out)
+
+
+def cachesim_table(c):
+    if not c:
+        return "(not measured)"
+    out = ["| run | instructions | data reads | data writes | L1 data read misses | L1 data write misses | last-level data misses |",
+           "|---|---|---|---|---|---|---|"]
+    for k, r in c.items():
+        p = r["per_particle_step"]
+        out.append(f"| {r['style']}, N = {r['N']} ({r['steps']} steps) | {p.get('Ir', 0):.0f} | "
+                   f"{p.get('Dr', 0):.0f} | {p.get('Dw', 0):.0f} | {p.get('D1mr', 0):.1f} | "
+                   f"{p.get('D1mw', 0):.1f} | {p.get('DLmr', 0) + p.get('DLmw', 0):.2f} |")
+    return "\n".join(out)
+
+
+def ab_table(ab, ir=None):
+    if not ab:
+        return "(not measured)"
+    names = list(ab["builds"])
+    out = ["| N | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for r in ab["rows"]:
+        cells = []
+        for nme in names:
+            x = r.get(nme)
+            cells.append("-" if not x else
+                         f"{x['pss_cpu_median'] / 1e6:.3f} (x{x['speedup_vs_first']:.2f}"
+                         f"{'' if x['bitwise_same_as_first'] else ', DIFFERENT results'})")
+        out.append(f"| {r['N']} | " + " | ".join(cells) + " |")
+    if ir:
+        out.append("| instructions, N = 400, 100 steps | " + " | ".join(
+            f"{ir[n] / 1e6:.1f} M ({100 * (ir[n] / ir[names[0]] - 1):+.1f}%)" if n in ir else "-"
+            for n in names) + " |")
     return "\n".join(out)
 
 
@@ -273,8 +323,10 @@ def plots(dem, fits, bem, stress_pts, figdir, extra_rows=None, prof=None):
         ax[0].set_title("DEM", fontsize=10)
         if stress_pts:
             P, t1, t2 = stress_pts
-            ax[1].loglog(P, t1, "o-", label=f"1 rank: k = {fit_exponent(P, t1):.2f}")
-            ax[1].loglog(P, t2, "s--", label=f"2 ranks: k = {fit_exponent(P, t2):.2f}")
+            b1, a1 = np.polyfit(P, t1, 1)
+            b2, a2 = np.polyfit(P, t2, 1)
+            ax[1].loglog(P, t1, "o-", label=f"1 rank: {a1:.2f} s + {b1 * 1e3:.2f} ms x P")
+            ax[1].loglog(P, t2, "s--", label=f"2 ranks: {a2:.2f} s + {b2 * 1e3:.2f} ms x P")
             ax[1].set_xlabel("particles (octagons)")
             ax[1].set_ylabel("python -m pybsem.stress, s")
             ax[1].legend(fontsize=8)
@@ -350,6 +402,13 @@ def main(argv=None):
     if scale:
         blocks["dem_large"] = dem_table(scale)
     blocks["profile"] = profile_table(prof)
+    blocks["variants"] = variants_table(R("dem_variants.json"))
+    cs = {}
+    for n in ("cachesim.json", "cachesim_25600.json"):
+        cs.update(R(n) or {})
+    blocks["cachesim"] = cachesim_table(cs)
+    ab = R("ab_plugin.json")
+    blocks["ab"] = ab_table(ab, (ab or {}).get("instructions"))
     b1, b2, b3 = bem_tables(bem)
     blocks["bem_setup"], blocks["bem_points"], blocks["bem_flops"] = b1, b2, b3
     blocks["bem_scale"] = bem_scale(bem)
