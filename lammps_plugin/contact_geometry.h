@@ -156,6 +156,9 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
   else if (nQ == 1)
     do_dir[0] = false;
 
+  // two disks: delta > min(R1, R2) is an error (contact-model.md 6)
+  const bool disks = (nP == 1 && nQ == 1);
+  const double amin = std::min(aP, aQ);
   for (int dir = 0; dir < 2; dir++) {
     if (!do_dir[dir]) continue;
     const double *xy1 = dir ? xyQ : xyP;
@@ -179,7 +182,7 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
         return false;
       }
       if (!(a1 + a2 - f.d > 0.0)) continue;
-      if (n1 == 1 && n2 == 1 && a1 + a2 - f.d > std::min(a1, a2)) {
+      if (disks && a1 + a2 - f.d > amin) {
         err.dir = (a2 < a1) ? 1 : 0;    // the smaller disk's centre is inside the other
         err.vertex = 0;
         err.inside = true;
