@@ -118,18 +118,31 @@ def test_overlap_warning_then_core_error():
 
 
 def test_fast_particles():
-    r = S.case_fast(vdt_a=(0.1, 0.3, 0.5, 300.0), kinds=("octagons",))
+    r = S.case_fast(vdt_a=(0.1, 0.3, 0.5, 2.0, 300.0))
     for code in CODES:
-        rows = {x["vdt_over_a"]: x for x in _by(r["rows"], code=code)}
+        rows = {x["vdt_over_a"]: x for x in _by(r["rows"], code=code, scene="octagons")}
         assert rows[0.1]["outcome"] == "ok" and rows[0.1]["E1_E0"] == pytest.approx(1, abs=1e-3)
         # the warning reports the overlap the energy balance predicts
         assert rows[0.3]["outcome"] == "warning"
         assert rows[0.3]["warned_delta_a"] == pytest.approx(rows[0.3]["predicted_delta_a"], rel=0.01)
         assert rows[0.5]["outcome"] == "error" and "inside the core" in rows[0.5]["message"]
-        # 30 cm per step: the octagons jump over each other; until a displacement check
-        # exists (fix 1 of docs/stability.md) this is not seen; an error would be welcome
-        assert rows[300.0]["outcome"] in ("**tunnelled, silent**", "error")
-        assert all(x["outcome"] != "NaN" for x in rows.values())
+        # 30 cm per step: the octagons used to jump over each other silently; the per-step
+        # displacement check (contact-model.md 6) stops the run at the first step
+        assert rows[300.0]["outcome"] == "error"
+        assert "moves 0.15 m in one step at step 1" in rows[300.0]["message"]
+        assert "can pass through each other" in rows[300.0]["message"]
+        disks = {x["vdt_over_a"]: x for x in _by(r["rows"], code=code, scene="disks")}
+        assert disks[0.1]["outcome"] == "ok"
+        # disks used to pass through each other warned only: now the disk-in-disk error...
+        for q in (0.3, 0.5):
+            assert disks[q]["outcome"] == "error"
+            assert "the centre of disk 1 is inside disk 2" in disks[q]["message"]
+        # ...or, faster, the displacement check before they meet
+        for q in (2.0, 300.0):
+            assert disks[q]["outcome"] == "error" and "in one step" in disks[q]["message"]
+        # a failure is a clear error, never a silent (or warned) pass-through or a NaN
+        for x in list(rows.values()) + list(disks.values()):
+            assert x["outcome"] in ("ok", "warning", "error"), x
 
 
 def test_quasistatic_small_uniaxial():

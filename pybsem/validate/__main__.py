@@ -69,7 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "DEM half, its own cases); all: both")
     s.add_argument("--cases", type=_strs, default=None,
                    help="subset of cases of the chosen part (bem: aspect,sphero,uncapped,"
-                        "approach,contact,few,imbalance,cond,precision; the CSV keeps the "
+                        "approach,contact,few,imbalance,cond,precision; dem: kn,dt,mass,"
+                        "parallel,corner,overlap,fast,quasistatic; the CSV keeps the "
                         "other cases' rows)")
     s.add_argument("--out", default="docs")
     s.add_argument("--quick", action="store_true")

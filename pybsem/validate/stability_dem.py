@@ -1353,8 +1353,11 @@ def _md_fast(r):
                     parts[-1] += (("; " if w else "") + "silently from v dt/a = "
                                   f"{min(x['vdt_over_a'] for x in s):g}")
     summ = "; ".join(parts) or "no tunnelling"
+    clear = all(x["outcome"] in ("ok", "warning", "error") for x in r["rows"])
     verdict = ("**fix** (silent tunnelling; disks pass through each other with a warning "
-               "only): a per-step displacement check (fix 1)" if silent or warned_through else "ok")
+               "only): a per-step displacement check (fix 1)" if silent or warned_through else
+               "ok: every failure is a clear error (the per-step displacement check, the "
+               "disk-in-disk and core errors of contract 6)" if clear else "ok")
     return "\n".join(out), summ, verdict
 
 
@@ -1519,6 +1522,10 @@ def markdown(results, figs, out="docs", plugin_missing=None):
 
 
 FIXES = """
+Status: fixes 1-5 are implemented in both codes (contract `contact-model.md` section 6,
+`fix_bsem_nve2d.md`, `pair_bsem.md`); the tables above are measured with them. The text
+below is the finding as it was measured before.
+
 1. **A per-step displacement check** (`lammps_plugin/fix_bsem_nve2d.cpp`, and
    `pybsem/dem/scene.py` `Scene.step` for the reference; contract section 6). Neither code
    notices a particle that moves too far in one step. Octagons closing at v dt = 300 a
