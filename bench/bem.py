@@ -143,7 +143,19 @@ def per_particle(solver, P, repeats, inner=200):
         for _ in range(inner):
             (K[:, cols] @ vals)
     t2, _ = med(gemv, repeats)
-    return dict(per_particle_s=t / inner, linear_map_s=t2 / inner, loaded_columns=len(cols))
+    out = dict(per_particle_s=t / inner, linear_map_s=t2 / inner, loaded_columns=len(cols))
+    if hasattr(solver, "stress_many"):
+        # the batched call (one vectorised coupling and one product for k particles)
+        k = 256
+        F = np.tile(f, (k, 1))
+        AT = np.tile(at, (k, 1))
+        part = np.repeat(np.arange(k), len(f))
+        solver.stress_many(P, forces=F, at=AT, roles=roles * k, particle=part)
+        tb, _ = med(lambda: solver.stress_many(P, forces=F, at=AT, roles=roles * k,
+                                               particle=part), repeats)
+        out["batched_per_particle_s"] = tb / k
+        out["batch_k"] = k
+    return out
 
 
 def from_scratch(shape, el, P, repeats):
@@ -250,7 +262,8 @@ def main(argv=None):
         print(f"N={d['elements']:4d}: setup {d['setup_s']*1e3:.1f} ms (assemble "
               f"{d['assemble_s']*1e3:.1f}, LU {d['lu_s']*1e3:.1f}, X {d['x_solve_s']*1e3:.1f}); "
               f"operator({d['points']} pts) {d['operator_s']*1e3:.1f} ms; per particle "
-              f"{d['per_particle_s']*1e6:.0f} us (map {d['linear_map_s']*1e6:.1f} us); "
+              f"{d['per_particle_s']*1e6:.0f} us (map {d['linear_map_s']*1e6:.1f} us, batched "
+              f"{d.get('batched_per_particle_s', float('nan'))*1e6:.1f} us); "
               f"from scratch {d['from_scratch_s']*1e3:.1f} ms (agree {d['agreement']:.1e})",
               flush=True)
 

@@ -180,14 +180,18 @@ def ab_table(ab, ir=None):
 def bem_tables(b):
     if not b:
         return "(not measured)", "(not measured)", "(not measured)"
-    t1 = ["| elements N | unknowns 4N | set-up total | assembly | LU | X = A^-1 B | operator at 200 points | per particle, cached (4 contacts) | of which the linear map | from scratch per particle (paper's way) | from scratch / cached | solver + operator memory |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    t1 = ["| elements N | unknowns 4N | set-up total | assembly | LU | X = A^-1 B | operator at 200 points | per particle, cached (4 contacts) | of which the linear map | per particle, batched (`stress_many`, 256 particles) | from scratch per particle (paper's way) | from scratch / cached | from scratch / batched | solver + operator memory |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in b["setups"]:
         t1.append(f"| {d['elements']} | {d['unknowns']} | {d['setup_s']*1e3:.0f} ms | "
                   f"{d['assemble_s']*1e3:.0f} ms | {d['lu_s']*1e3:.1f} ms | {d['x_solve_s']*1e3:.1f} ms | "
                   f"{d['operator_s']*1e3:.0f} ms | {d['per_particle_s']*1e6:.0f} us | "
-                  f"{d['linear_map_s']*1e6:.1f} us | {d['from_scratch_s']*1e3:.0f} ms | "
-                  f"{d['from_scratch_s'] / d['per_particle_s']:.0f}x | {d['solver_mb']:.1f} MB |")
+                  f"{d['linear_map_s']*1e6:.1f} us | "
+                  f"{fmt(d.get('batched_per_particle_s', float('nan')) * 1e6, '.1f')} us | "
+                  f"{d['from_scratch_s']*1e3:.0f} ms | "
+                  f"{d['from_scratch_s'] / d['per_particle_s']:.0f}x | "
+                  f"{fmt(d['from_scratch_s'] / d['batched_per_particle_s'] if d.get('batched_per_particle_s') else None, '.0f')}x | "
+                  f"{d['solver_mb']:.1f} MB |")
     t2 = ["| points m | operator build | of which integrals | of which Sm @ XP | operator size | per particle, cached | of which the linear map |",
           "|---|---|---|---|---|---|---|"]
     for d in b["points"]:
@@ -233,8 +237,8 @@ def stress_table(s):
            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in s["rows"]:
         a, b = r["r1"], r["r2"]
-        out.append(f"| {r['set']} | {a['particles']} | {a['total_s']:.2f} s | {a['operators_s']:.1f} s | "
-                   f"{a['particles_s']:.1f} s | {a['particles_per_s_total']:.0f} | {b['total_s']:.2f} s | "
+        out.append(f"| {r['set']} | {a['particles']} | {a['total_s']:.2f} s | {a['operators_s']:.2f} s | "
+                   f"{a['particles_s']:.3f} s | {a['particles_per_s_total']:.0f} | {b['total_s']:.2f} s | "
                    f"{b['particles_per_s_total']:.0f} | {a['total_s'] / b['total_s']:.2f} | "
                    f"{fmt(a.get('maxrss_mb'), '.0f')} MB | {loads(a['runs'] + b['runs'])} |")
     octs = [r for r in s["rows"] if r["set"].startswith("octagon")]

@@ -31,8 +31,8 @@ sys.path.insert(0, HERE)
 import dem  # noqa: E402
 
 SUMMARY = re.compile(r"wrote (\S+): (\d+) particles from (\d+) dump\(s\), ([\d, ]+) points per "
-                     r"particle, ([\d.]+) s on (\d+) rank\(s\) \(operators ([\d.]+) s, particles "
-                     r"([\d.]+) s, writing ([\d.]+) s")
+                     r"particle, ([\d.]+) s on (\d+) rank\(s\) \((.*)\)")
+PHASE = re.compile(r"(operators|particles|writing|figures) ([\d.]+) s")
 
 
 def dumps_dir():
@@ -74,10 +74,11 @@ def run_stress(files, ranks, out):
         raise RuntimeError(f"{' '.join(cmd)}: {txt[-1500:]}")
     m = SUMMARY.search(txt)
     r = dict(wall=wall, ranks=ranks)
-    if m:
-        r.update(particles=int(m.group(2)), points=m.group(4), total_s=float(m.group(5)),
-                 operators_s=float(m.group(7)), particles_s=float(m.group(8)),
-                 writing_s=float(m.group(9)))
+    if not m:
+        raise RuntimeError(f"no summary line in the output of {' '.join(cmd)}: {txt[-800:]}")
+    r.update(particles=int(m.group(2)), points=m.group(4), total_s=float(m.group(5)))
+    for name, val in PHASE.findall(m.group(7)):
+        r[f"{name}_s"] = float(val)
     mm = re.search(r"MAXRSS_KB (\d+)", txt)
     if mm:
         r["maxrss_mb"] = int(mm.group(1)) / 1024
