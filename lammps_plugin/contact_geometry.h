@@ -173,6 +173,25 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
       const double X[2] = {xy1[2 * v], xy1[2 * v + 1]};
       const double gx = X[0] - s2[0], gy = X[1] - s2[1];
       if (gx * gx + gy * gy > reach2) continue;
+      if (n2 >= 3) {
+        // An edge line with X on its outer side farther than a1 + a2 (bench/: ~5 % fewer
+        // instructions) separates X from the convex core: no contact, and X is not inside it
+        // either (margin 1e-9 as the reach test)
+        const double r = (a1 + a2) * (1.0 + 1e-9);
+        const double r2 = r * r;
+        bool sep = false;
+        for (int e = 0; e < n2; e++) {
+          const int e1 = (e + 1 == n2) ? 0 : e + 1;
+          const double ax = xy2[2 * e], ay = xy2[2 * e + 1];
+          const double abx = xy2[2 * e1] - ax, aby = xy2[2 * e1 + 1] - ay;
+          const double cross = abx * (X[1] - ay) - aby * (X[0] - ax);
+          if (cross < 0.0 && cross * cross > r2 * (abx * abx + aby * aby)) {
+            sep = true;
+            break;
+          }
+        }
+        if (sep) continue;
+      }
       CoreFeature f;
       closest_feature(X, xy2, n2, f);
       if (f.inside || f.d == 0.0) {
