@@ -2,7 +2,8 @@
 
 Reads one or more contact dumps (``docs/dump-format.md``), computes the stress field of
 every requested particle with the BEM (``pybsem.solver.StressSolver``, one solver per
-shape, reused for every particle of that shape and every dump) and writes one HDF5 file
+shape, reused for every particle of that shape and every dump; the particles of one shape
+in one dump are computed together by ``StressSolver.stress_many``) and writes one HDF5 file
 (``docs/hdf5-format.md``). ``--plot`` draws the paper's figures 16-18 (sigma_xx, tau_xy,
 sigma_yy and the maximum principal stress over the packing). Under ``mpiexec -n K`` the
 particles are spread over the ranks and rank 0 writes the same file as a 1-rank run.
@@ -528,8 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
             "dumps (docs/dump-format.md) with the boundary element method, and write them to "
             "one HDF5 file (docs/hdf5-format.md). Stresses in Pa, tension positive, forces "
             "per unit thickness (the dump's forces divided by its material thickness). One "
-            "BEM solver per shape, reused for every particle of that shape and every dump; "
-            "the evaluation points are fixed per shape (local frame).", 79),
+            "BEM solver per shape, reused for every particle of that shape and every dump "
+            "(one batched call per shape and dump); the evaluation points are fixed per "
+            "shape (local frame).", 79),
         epilog=(
             "examples:\n"
             f"  {PROG} out/contacts.dump -o results.h5 --plot\n"
@@ -731,7 +733,11 @@ def _batches(tasks, my_tasks, dumps, ops):
     out = []
     for (k, key), idx in groups.items():
         m = ops[key].points.shape[0]
-        size = int(max(1, min(BATCH_MAX, BATCH_BYTES // (24 * m))))
+        budget = BATCH_BYTES
+        limit = getattr(ops[key].solver, "max_memory", None)
+        if limit is not None and math.isfinite(limit):
+            budget = min(budget, 0.5 * limit)  # the solver refuses batches above it
+        size = int(max(1, min(BATCH_MAX, budget // (24 * m))))
         for s in range(0, len(idx), size):
             out.append((k, key, idx[s:s + size]))
     return out, orphans
