@@ -678,3 +678,32 @@ def test_outside_warning_one_line(tmp_path, monkeypatch, capsys):
     with h5py.File(out) as f:
         sig = f["dumps/0/particles/1/sigma"][:]
         assert np.isnan(sig).any() and not np.isnan(sig).all()
+
+
+def test_failing_batch_is_redone_per_particle(tmp_path, monkeypatch, capsys):
+    """A batch that fails is redone with stress() per particle: the same file if that
+    works, else an exit-1 error naming the dump, the particle and the shape."""
+    need_solver()
+    from pybsem import solver as SV
+    from pybsem import stress as S
+
+    D.write_dump(tmp_path / "d.dump", disk_dump())
+    ok = tmp_path / "ok.h5"
+    assert S.main([str(tmp_path / "d.dump"), "-o", str(ok), "--grid", "9", "-q"]) == 0
+
+    def broken(self, *a, **k):
+        raise RuntimeError("batch broken")
+
+    monkeypatch.setattr(SV.StressSolver, "stress_many", broken)
+    redo = tmp_path / "redo.h5"
+    assert S.main([str(tmp_path / "d.dump"), "-o", str(redo), "--grid", "9", "-q"]) == 0
+    with h5py.File(ok) as fa, h5py.File(redo) as fb:
+        for pid in (1, 3):
+            a, b = fa[f"dumps/0/particles/{pid}/sigma"][:], fb[f"dumps/0/particles/{pid}/sigma"][:]
+            assert np.allclose(a, b, rtol=0, atol=1e-12 * np.abs(a).max())
+    capsys.readouterr()
+    monkeypatch.setattr(SV.StressSolver, "stress", broken)
+    assert S.main([str(tmp_path / "d.dump"), "-o", str(tmp_path / "x.h5"), "-q"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "d.dump: particle 1 (shape 'disk')" in err, err
+    assert "batch broken" in err and not (tmp_path / "x.h5").exists()
