@@ -34,6 +34,21 @@ inline double damped(double fv, double vel, double alpha, double gm)
 }
 }    // namespace
 
+/* One damped half-kick of particle i (contact-model.md section 5): v += dt/2 D(F, v)/m,
+   omega += dt/2 D(tau, omega)/I; the out-of-plane components are zeroed. */
+void FixBsemNVE2D::half_kick(int i, double m, double *vi, double *omegai, const double *fi,
+                             double tau) const
+{
+  const double I = fshape->inertia(i);
+  const double gm = gamma * m, gI = gamma * I;
+  vi[0] += dtf * damped(fi[0], vi[0], alpha, gm) / m;
+  vi[1] += dtf * damped(fi[1], vi[1], alpha, gm) / m;
+  vi[2] = 0.0;
+  omegai[2] += dtf * damped(tau, omegai[2], alpha, gI) / I;
+  omegai[0] = 0.0;
+  omegai[1] = 0.0;
+}
+
 FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr), warned(false)
 {
@@ -108,15 +123,7 @@ void FixBsemNVE2D::initial_integrate(int)
   int imax = -1;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    const double m = rmass[i];
-    const double I = fshape->inertia(i);
-    const double gm = gamma * m, gI = gamma * I;
-    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha, gm) / m;
-    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha, gm) / m;
-    v[i][2] = 0.0;
-    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha, gI) / I;
-    omega[i][0] = 0.0;
-    omega[i][1] = 0.0;
+    half_kick(i, rmass[i], v[i], omega[i], f[i], torque[i][2]);
     x[i][0] += dtv * v[i][0];
     x[i][1] += dtv * v[i][1];
     theta[i] += dtv * omega[i][2];
@@ -195,14 +202,6 @@ void FixBsemNVE2D::final_integrate()
   const int nlocal = atom->nlocal;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    const double m = rmass[i];
-    const double I = fshape->inertia(i);
-    const double gm = gamma * m, gI = gamma * I;
-    v[i][0] += dtf * damped(f[i][0], v[i][0], alpha, gm) / m;
-    v[i][1] += dtf * damped(f[i][1], v[i][1], alpha, gm) / m;
-    v[i][2] = 0.0;
-    omega[i][2] += dtf * damped(torque[i][2], omega[i][2], alpha, gI) / I;
-    omega[i][0] = 0.0;
-    omega[i][1] = 0.0;
+    half_kick(i, rmass[i], v[i], omega[i], f[i], torque[i][2]);
   }
 }

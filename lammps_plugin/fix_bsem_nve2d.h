@@ -40,6 +40,7 @@ class FixBsemNVE2D : public Fix {
   FixBsemShape *fshape;
   bool warned;    // the displacement warning of this run was given
   void check_displacement(double smax_local, int imax);
+  void half_kick(int i, double m, double *vi, double *omegai, const double *fi, double tau) const;
 };
 
 }    // namespace LAMMPS_NS
