@@ -21,6 +21,13 @@ set(BSEM_LAMMPS_DIR "" CACHE PATH
 if(BSEM_LAMMPS_DIR)
   find_package(MPI REQUIRED COMPONENTS CXX)
   find_package(LAMMPS REQUIRED CONFIG PATHS "${BSEM_LAMMPS_DIR}" NO_DEFAULT_PATH)
+  # installed LAMMPS headers include each other as "pair.h": add include/lammps itself
+  get_target_property(_bsem_inc LAMMPS::lammps INTERFACE_INCLUDE_DIRECTORIES)
+  foreach(_d IN LISTS _bsem_inc)
+    if(EXISTS "${_d}/lammps/pair.h")
+      set_property(TARGET LAMMPS::lammps APPEND PROPERTY INTERFACE_INCLUDE_DIRECTORIES "${_d}/lammps")
+    endif()
+  endforeach()
 else()
   include(FindWheelLAMMPS)
 endif()
