@@ -162,6 +162,8 @@ newton off
 comm_modify vel yes
 atom_modify map array
 read_data {data}
+# the packing fills only the bottom of the box: even out the ranks' sub-domains
+balance 1.0 shift xy 20 1.0
 fix shapes all bsem/shape {SHAPES} density {RHO} thickness 1.0
 set group all i_shape 4
 variable th atomfile {thetafile}
@@ -196,6 +198,8 @@ boundary f f p
 comm_modify vel yes
 atom_modify map array
 read_data {data}
+# the packing fills only the bottom of the box: even out the ranks' sub-domains
+balance 1.0 shift xy 20 1.0
 pair_style body/rounded/polygon {C_N:.10g} {C_T:.10g} 0.0 1.0 0.0
 pair_coeff * * {KN} 0.0
 neighbor {SKIN} bin
