@@ -39,3 +39,26 @@ def test_uniaxial_reaches_quasistatic(lmp, tmp_path, shape):
         fx[pos[int(i)]] += a
         fy[pos[int(i)]] += b
     assert np.hypot(fx, fy).max() <= 0.6
+
+
+def test_uniaxial_octagons_same_packing_on_two_ranks(lmp, tmp_path):
+    """The orientations are drawn the same way on any number of ranks, so 1 and 2 ranks
+    end in the same packing: same contact rows, forces equal to the round-off that grows
+    over a chaotic run of a few thousand steps."""
+    dumps = []
+    for n in (1, 2):
+        out = tmp_path / f"out{n}"
+        lmp.run(f"include {REPO / 'inputs' / 'uniaxial.in'}\n", tmp_path, nprocs=n,
+                name=f"in.uni{n}",
+                variables={"shape": "octagon", "out": out,
+                           "shapes": REPO / "inputs" / "shapes.txt"}, timeout=600).check()
+        dumps.append(read_dump(out / "uniaxial_octagon.dump"))
+    a, b = dumps
+    assert a.quasistatic["flag"] == 1 and b.quasistatic["flag"] == 1
+    np.testing.assert_allclose(a.particles["theta"], b.particles["theta"], rtol=0, atol=1e-6)
+    for key in ("id", "partner", "vertex", "edge"):
+        assert np.array_equal(a.contacts[key], b.contacts[key]), key
+    assert list(a.contacts["role"]) == list(b.contacts["role"])
+    fa = np.c_[a.contacts["fx"], a.contacts["fy"]]
+    fb = np.c_[b.contacts["fx"], b.contacts["fy"]]
+    assert np.abs(fa - fb).max() <= 1e-5 * np.abs(fa).max()
