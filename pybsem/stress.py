@@ -4,8 +4,10 @@ Reads one or more contact dumps (``docs/dump-format.md``), computes the stress f
 every requested particle with the BEM (``pybsem.solver.StressSolver``, one solver per
 shape, reused for every particle of that shape and every dump; the particles of one shape
 in one dump are computed together by ``StressSolver.stress_many``) and writes one HDF5 file
-(``docs/hdf5-format.md``). ``--plot`` draws the paper's figures 16-18 (sigma_xx, tau_xy,
-sigma_yy and the maximum principal stress over the packing). Under ``mpiexec -n K`` the
+(``docs/hdf5-format.md``; ``--layout stacked``: one group of stacked arrays per dump and
+shape instead of one group per particle, read either with :func:`read_results`).
+``--plot`` draws the paper's figures 16-18 (sigma_xx, tau_xy, sigma_yy and the maximum
+principal stress over the packing). Under ``mpiexec -n K`` the
 particles are spread over the ranks and rank 0 writes the same file as a 1-rank run.
 
 The command page is ``docs/stress-command.md``.
@@ -30,14 +32,17 @@ import numpy as np
 
 from . import dump as _dump
 from ._progress import Progress
+from .results import read_results
 from .shapes import Shape
 
 __all__ = ["main", "build_parser", "parse_particle_list", "ShapeOperator",
-           "principal_stresses", "rotate_stress", "QUANTITIES"]
+           "principal_stresses", "rotate_stress", "QUANTITIES", "LAYOUTS",
+           "read_results"]
 
 PROG = "python -m pybsem.stress"
 QUANTITIES = ("sigma", "principal", "max_principal")
 POINT_MODES = ("grid", "line", "centre")
+LAYOUTS = ("per-particle", "stacked")
 HDF5_FORMAT_VERSION = 1
 #: warn when a particle's relative load imbalance exceeds this (net force over the sum of
 #: the element force magnitudes, or net moment over that sum times the radius)
@@ -569,6 +574,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what to store: sigma (local and global tensors), principal "
                         "(sigma_1, sigma_2 and the angle), max_principal (sigma_1 only); "
                         "comma-separated (default sigma,principal)")
+    g.add_argument("--layout", choices=LAYOUTS, default="per-particle",
+                   help="HDF5 layout: per-particle (default: one group per particle) or "
+                        "stacked (one group per dump and shape with (k, m, ...) arrays and "
+                        "an id index; faster to write and read); read either with "
+                        "pybsem.results.read_results")
     g.add_argument("--plot", action="store_true",
                    help="also draw sigma_xx, tau_xy, sigma_yy and the max principal stress "
                         "over the packing (global frame, trusted areas), one PNG each next to "
@@ -833,6 +843,8 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
             A["mpi_ranks"] = int(nranks)
             A["elapsed_s"] = float(elapsed)
             A["command"] = " ".join([PROG] + sys.argv[1:])
+            if getattr(args, "layout", "per-particle") == "stacked":
+                A["layout"] = "stacked"  # absent: the per-particle layout
 
             # shapes: the fixed evaluation points, once per distinct shape
             sg_root = f.create_group("shapes")
@@ -879,6 +891,9 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                     [f"{pt} {nm} {pos!r}" for pt, (nm, pos) in sorted(d.walls.items(),
                                                                      reverse=True)],
                     dtype=h5py.string_dtype())
+                if getattr(args, "layout", "per-particle") == "stacked":
+                    _write_stacked(dg, d, by_dump.get(k, []), results, shape_paths, f)
+                    continue
                 pg = dg.create_group("particles")
                 done_ids, skipped_ids = [], []
                 for i, pid in by_dump.get(k, []):
@@ -927,6 +942,79 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
         except OSError:
             pass
         raise
+
+
+#: the per-particle datasets, stacked (k, m, ...) in the stacked layout when present
+_STACKED_FIELDS = ("points_global", "sigma", "sigma_global", "principal", "angle",
+                   "max_principal")
+
+
+def _write_stacked(dg, d, items, results, shape_paths, f):
+    """The stacked layout of one dump (docs/hdf5-format.md): ``dg/stacked/<shape group>``
+    with (k, ...) arrays, rows in the order of ``dg/ids``, and the index ``dg/group``,
+    ``dg/row`` (per id of ``dg/ids``) into ``dg.attrs["groups"]``."""
+    import h5py
+
+    done, skipped = [], []
+    per_shape = {}  # shape key -> [(pid, result, dump row)]
+    for i, pid in items:
+        if i not in results:
+            skipped.append(pid)
+            continue
+        key = shape_key(d.shape_of(pid))
+        per_shape.setdefault(key, []).append((pid, results[i], d.particle(pid)))
+        done.append(pid)
+    sroot = dg.create_group("stacked")
+    names = []
+    loc = {}
+    for key, rows in per_shape.items():
+        spath = shape_paths[key]
+        gname = spath.rsplit("/", 1)[-1]
+        g = sroot.create_group(gname)
+        names.append(gname)
+        sp = f[spath]
+        g["points"] = sp["points"]  # hard links, as in the per-particle layout
+        g["trusted"] = sp["trusted"]
+        ids = np.array([r[0] for r in rows], dtype=np.int64)
+        g["ids"] = ids
+        for j, pid in enumerate(ids.tolist()):
+            loc[pid] = (len(names) - 1, j)
+        ders = [r[1][2] for r in rows]
+        for name in _STACKED_FIELDS:
+            if name in ders[0]:
+                g[name] = np.stack([der[name] for der in ders])
+        th = np.array([r[2]["theta"] for r in rows], dtype=float)
+        # math.cos / math.sin per particle: bit for bit the per-particle layout's numbers
+        c = np.array([math.cos(t) for t in th.tolist()])
+        s = np.array([math.sin(t) for t in th.tolist()])
+
+        def glob(v):  # (k, 2) local -> global, as the per-particle layout does it
+            v = np.asarray(v, float)
+            return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+
+        imbs = [r[1][1] for r in rows]
+        f_loc = np.array([np.asarray(m["force"], float) for m in imbs]).reshape(-1, 2)
+        cf_loc = np.array([np.asarray(m["contact_force"], float) for m in imbs]).reshape(-1, 2)
+        g["imbalance_force"] = glob(f_loc)
+        g["imbalance_force_local"] = f_loc
+        g["imbalance_moment"] = np.array([float(m["moment"]) for m in imbs])
+        g["imbalance_relative"] = np.array([float(m["relative"]) for m in imbs])
+        g["contact_force_sum"] = glob(cf_loc)
+        g["contact_moment_sum"] = np.array([float(m["contact_moment"]) for m in imbs])
+        g["shape_index"] = np.array([int(r[2]["shape"]) for r in rows], dtype=np.int64)
+        g["positions"] = np.array([[r[2]["x"], r[2]["y"]] for r in rows], dtype=float)
+        g["theta"] = th
+        g["ncontacts"] = np.array([int(r[2]["ncontacts"]) for r in rows], dtype=np.int64)
+        g["dump_force"] = np.array([[r[2]["fx"], r[2]["fy"]] for r in rows], dtype=float)
+        g["dump_torque"] = np.array([r[2]["torque"] for r in rows], dtype=float)
+        g.attrs["shape"] = d.shape_of(rows[0][0]).name
+        g.attrs["shape_group"] = spath
+    order = sorted(done)
+    dg["ids"] = np.array(order, dtype=np.int64)
+    dg["skipped_ids"] = np.array(skipped, dtype=np.int64)
+    dg["group"] = np.array([loc[p][0] for p in order], dtype=np.int32)
+    dg["row"] = np.array([loc[p][1] for p in order], dtype=np.int64)
+    dg.attrs["groups"] = np.array(names, dtype=h5py.string_dtype())
 
 
 def _plot_paths(output, n_dumps):

@@ -429,6 +429,17 @@ def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
         g = f["dumps/0/particles/1"]
         assert g["points"].shape == (1, 2)
         assert g["sigma_global"][0, 1] == pytest.approx(-3 * scale, rel=0.01)
+    # the stacked layout: the same skipped ids and values
+    from pybsem.results import read_results
+
+    st = tmp_path / "c_st.h5"
+    r = run_cli(p, "-o", st, "--points", "centre", "-q", "--layout", "stacked")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(st) as f:
+        assert list(f["dumps/0/ids"][:]) == [1]
+        assert list(f["dumps/0/skipped_ids"][:]) == [2]
+        assert list(f["dumps/0/stacked"]) == ["disk"]
+    _assert_same_results(read_results(out), read_results(st))
 
 
 # ------------------------------------------------------------- batches (stress_many)
@@ -707,3 +718,120 @@ def test_failing_batch_is_redone_per_particle(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "d.dump: particle 1 (shape 'disk')" in err, err
     assert "batch broken" in err and not (tmp_path / "x.h5").exists()
+
+
+# ------------------------------------------------------------------------- stacked layout
+
+
+def _same_value(a, b, where):
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b, where
+        return
+    va, vb = np.asarray(a), np.asarray(b)
+    assert va.shape == vb.shape, where
+    assert va.dtype.kind == vb.dtype.kind, where
+    assert np.array_equal(va, vb), where  # the same numbers, bit for bit
+
+
+def _assert_same_results(ra, rb):
+    assert list(ra) == list(rb)
+    for key in ra:
+        assert sorted(ra[key]) == sorted(rb[key]), key
+        for name in ra[key]:
+            _same_value(ra[key][name], rb[key][name], (key, name))
+
+
+def test_stacked_layout_same_numbers(tmp_path):
+    need_solver()
+    from pybsem.results import layout_of, locate, read_results
+    from pybsem.stress import read_results as rr2
+
+    assert rr2 is read_results
+    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
+    D.write_dump(tmp_path / "p.dump", patch_dump())
+    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q"]
+    per = tmp_path / "per.h5"
+    st = tmp_path / "st.h5"
+    r = run_cli(*args, "-o", per)
+    assert r.returncode == 0, r.stderr
+    r = run_cli(*args, "-o", st, "--layout", "stacked")
+    assert r.returncode == 0, r.stderr
+    ra, rb = read_results(per), read_results(st)
+    assert len(ra) == 5  # 3 disks, then the octagon and the disk of the patch dump
+    _assert_same_results(ra, rb)
+    # every value of the per-particle file, read with h5py directly, is in the stacked one
+    with h5py.File(per) as fa, h5py.File(st) as fb:
+        assert layout_of(fa) == "per-particle" and "layout" not in fa.attrs
+        assert layout_of(fb) == "stacked"
+        for k in ("0", "1"):
+            assert np.array_equal(fa[f"dumps/{k}/ids"][()], fb[f"dumps/{k}/ids"][()])
+            assert "particles" not in fb[f"dumps/{k}"]
+            for pid in fa[f"dumps/{k}/ids"][()].tolist():
+                ga = fa[f"dumps/{k}/particles/{pid}"]
+                gb, row = locate(fb, int(k), pid)
+                assert gb["ids"][row] == pid
+                for name in ga:
+                    v = gb[name][()] if name in ("points", "trusted") else gb[name][row]
+                    _same_value(ga[name][()], v, (k, pid, name))
+                for a, v in ga.attrs.items():
+                    if a in ("shape", "shape_group"):
+                        assert gb.attrs[a] == v
+                        continue
+                    name = "positions" if a == "position" else a
+                    _same_value(v, gb[name][row], (k, pid, a))
+        g = fb["dumps/1/stacked/octagon"]
+        m = fb["shapes/octagon/points"].shape[0]
+        assert g["sigma"].shape == (1, m, 3) and g["sigma_global"].shape == (1, m, 3)
+        assert g["principal"].shape == (1, m, 2) and g["angle"].shape == (1, m)
+        assert g["trusted"].shape == (m,) and g["positions"].shape == (1, 2)
+        assert g["imbalance_force"].shape == (1, 2) and g["ncontacts"].shape == (1,)
+        assert sorted(fb["dumps/0/stacked"]) == ["disk"]
+        assert fb["dumps/0/stacked/disk/sigma"].shape[0] == 3
+        with pytest.raises(KeyError):
+            locate(fb, 0, 2)
+    # only some quantities: the same datasets in both layouts
+    for lay in ("per-particle", "stacked"):
+        r = run_cli(tmp_path / "d.dump", "-o", tmp_path / f"q_{lay}.h5", "--grid", "7",
+                    "--quantity", "max_principal", "--layout", lay, "-q")
+        assert r.returncode == 0, r.stderr
+    qa = read_results(tmp_path / "q_per-particle.h5")
+    qb = read_results(tmp_path / "q_stacked.h5")
+    _assert_same_results(qa, qb)
+    assert "sigma" not in qb[(0, 1)] and "max_principal" in qb[(0, 1)]
+    with h5py.File(tmp_path / "q_stacked.h5") as f:
+        assert sorted(set(f["dumps/0/stacked/disk"]) & {"sigma", "sigma_global", "principal",
+                                                         "angle"}) == []
+    assert read_results(tmp_path / "q_stacked.h5", dump=0).keys() == qb.keys()
+
+
+def test_stacked_layout_plot(tmp_path):
+    need_solver()
+    pytest.importorskip("matplotlib")
+    p = tmp_path / "disks.dump"
+    D.write_dump(p, disk_dump())
+    r = run_cli(p, "-o", tmp_path / "fig.h5", "--grid", "21", "--plot", "--layout",
+                "stacked")
+    assert r.returncode == 0, r.stderr
+    for q in ("sigma_xx", "tau_xy", "sigma_yy", "max_principal"):
+        png = tmp_path / f"fig_{q}.png"
+        assert png.exists() and png.stat().st_size > 10000, q
+
+
+def test_stacked_layout_mpi_two_ranks_same_file(tmp_path):
+    need_solver()
+    if shutil.which("mpiexec") is None:
+        pytest.skip("mpiexec is not on PATH (the mpich wheel provides it next to python)")
+    pytest.importorskip("mpi4py")
+    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
+    D.write_dump(tmp_path / "p.dump", patch_dump())
+    one = tmp_path / "one.h5"
+    two = tmp_path / "two.h5"
+    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q", "--layout",
+            "stacked"]
+    r1 = run_cli(*args, "-o", one)
+    assert r1.returncode == 0, r1.stderr
+    r2 = run_cli(*args, "-o", two, mpi=2)
+    assert r2.returncode == 0, r2.stdout + r2.stderr
+    _compare_h5(one, two)
+    with h5py.File(two) as f:
+        assert f.attrs["layout"] == "stacked"
