@@ -308,7 +308,8 @@ def _compare_h5(a, b):
         assert fb.attrs["mpi_ranks"] == 2
 
 
-def test_mpi_two_ranks_same_file(tmp_path):
+@pytest.mark.parametrize("layout", ["per-particle", "stacked"])
+def test_mpi_two_ranks_same_file(tmp_path, layout):
     need_solver()
     if shutil.which("mpiexec") is None:
         pytest.skip("mpiexec is not on PATH (the mpich wheel provides it next to python)")
@@ -317,12 +318,14 @@ def test_mpi_two_ranks_same_file(tmp_path):
     D.write_dump(tmp_path / "p.dump", patch_dump())
     one = tmp_path / "one.h5"
     two = tmp_path / "two.h5"
-    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q"]
+    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q", "--layout", layout]
     r1 = run_cli(*args, "-o", one)
     assert r1.returncode == 0, r1.stderr
     r2 = run_cli(*args, "-o", two, mpi=2)
     assert r2.returncode == 0, r2.stdout + r2.stderr
     _compare_h5(one, two)
+    with h5py.File(two) as f:
+        assert f.attrs.get("layout", "per-particle") == layout
 
 
 def test_mpi_error_exit(tmp_path):
@@ -815,23 +818,3 @@ def test_stacked_layout_plot(tmp_path):
     for q in ("sigma_xx", "tau_xy", "sigma_yy", "max_principal"):
         png = tmp_path / f"fig_{q}.png"
         assert png.exists() and png.stat().st_size > 10000, q
-
-
-def test_stacked_layout_mpi_two_ranks_same_file(tmp_path):
-    need_solver()
-    if shutil.which("mpiexec") is None:
-        pytest.skip("mpiexec is not on PATH (the mpich wheel provides it next to python)")
-    pytest.importorskip("mpi4py")
-    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
-    D.write_dump(tmp_path / "p.dump", patch_dump())
-    one = tmp_path / "one.h5"
-    two = tmp_path / "two.h5"
-    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q", "--layout",
-            "stacked"]
-    r1 = run_cli(*args, "-o", one)
-    assert r1.returncode == 0, r1.stderr
-    r2 = run_cli(*args, "-o", two, mpi=2)
-    assert r2.returncode == 0, r2.stdout + r2.stderr
-    _compare_h5(one, two)
-    with h5py.File(two) as f:
-        assert f.attrs["layout"] == "stacked"
