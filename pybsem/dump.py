@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .shapes import NAME_RE, Shape, ShapeError, atomic_write_text
+from ._files import atomic_write_text
+from .shapes import NAME_RE, Shape, ShapeError
 
 __all__ = [
     "ContactDump",

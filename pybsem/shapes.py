@@ -28,11 +28,12 @@ import math
 import os
 import re
 import sys
-import tempfile
 import textwrap
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ._files import atomic_write_text  # noqa: F401  (public here since 0.1.0)
 
 __all__ = [
     "Shape",
@@ -669,23 +670,6 @@ def format_shape_file(shapes, header: str | None = None) -> str:
     return "\n".join(out) + "\n"
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory + os.replace."""
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def write_shape_file(path, shapes, header: str | None = None) -> None:

@@ -22,7 +22,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import textwrap
 import time
 import traceback
@@ -31,6 +30,7 @@ import warnings
 import numpy as np
 
 from . import dump as _dump
+from ._files import atomic_output
 from ._progress import Progress
 from .results import read_results
 from .shapes import Shape
@@ -807,11 +807,7 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                 nranks, elapsed):
     import h5py
 
-    out_dir = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp",
-                               dir=out_dir)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         with h5py.File(tmp, "w") as f:
             A = f.attrs
             A["format"] = "pybsem stress results"
@@ -935,13 +931,6 @@ def _write_hdf5(path, args, paths, dumps, tasks, results, ops, skipped, quantiti
                     done_ids.append(pid)
                 dg["ids"] = np.array(done_ids, dtype=np.int64)
                 dg["skipped_ids"] = np.array(skipped_ids, dtype=np.int64)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 #: the per-particle datasets, stacked (k, m, ...) in the stacked layout when present

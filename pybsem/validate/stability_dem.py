@@ -36,6 +36,8 @@ import warnings
 
 import numpy as np
 
+from .._files import atomic_write_text
+
 from ..shapes import disk, make_shape, regular_polygon, write_shape_file
 
 CASES = ("kn", "dt", "mass", "parallel", "corner", "overlap", "fast", "quasistatic")
@@ -829,7 +831,6 @@ def case_fast(vdt_a=(0.1, 0.3, 0.5, 1.0, 2.0, 10.0, 100.0, 300.0), dt=1e-5, kn=K
                 tc = math.pi * math.sqrt(0.5 * m / kn)
                 n = int(math.ceil(3 * tc / dt)) + 4
                 err, sc = None, None
-                sep0 = parts[1]["x"]
                 half = 0.5 * v * dt * (n + 2) + 1.0
                 try:
                     sc = _open(cls, [shp], parts, extra, kn=kn, dt=dt, box=(-half, half, -1.0, 1.0))
@@ -1600,7 +1601,4 @@ def write_section(path, section):
                 break
         tail = "".join(lines[end:])
         new = "".join(lines[:start]) + body + ("\n" + tail if tail else "")
-    tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write(new)
-    os.replace(tmp, path)
+    atomic_write_text(path, new)
