@@ -14,7 +14,6 @@ those of the first build.
 import argparse
 import json
 import os
-import shlex
 import statistics
 import subprocess
 import sys

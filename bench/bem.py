@@ -28,7 +28,6 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-import scipy.linalg as sla  # noqa: E402
 
 import pybsem  # noqa: E402
 from pybsem.bem import assembly, regularise  # noqa: E402

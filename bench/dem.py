@@ -35,7 +35,6 @@ import re
 import shlex
 import statistics
 import subprocess
-import sys
 import time
 
 import numpy as np

@@ -771,7 +771,7 @@ def main(argv=None):
     (out / "single_particle.json").write_text(json.dumps(res, indent=1, default=float))
 
     print()
-    print(f"particles: " + "; ".join(f"{p.name} {p.solver.n_elements} elements "
+    print("particles: " + "; ".join(f"{p.name} {p.solver.n_elements} elements "
                                      f"(set-up {p.setup_s:.1f} s)" for p in particles))
     print(f"largest relative load imbalance over {sum(p.solves for p in particles)} solves: "
           f"{imb:.2e} " + ("(balanced)" if imb < 1e-6 else "(NOT balanced: check the loads)"))

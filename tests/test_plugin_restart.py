@@ -8,7 +8,7 @@ with full-step velocities: see docs/commands/fix_bsem_bar.md); local damping on.
 import numpy as np
 import pytest
 
-from bsem_scenes import jammed_scene, physics, write_shapes
+from bsem_scenes import jammed_scene, write_shapes
 from pybsem.dump import read_dump
 
 N1, N2 = 1000, 1000

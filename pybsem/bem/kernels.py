@@ -488,15 +488,19 @@ def interior_integrals_numba(points, starts, tangents, normals, lengths, nu, G,
                       shape_coeffs, node_map, n_nodes)
 
 
+def _backend(backend, numba_twin, numpy_twin):
+    """The twin for ``backend`` ("numba" or "numpy")."""
+    if backend == "numba":
+        return numba_twin
+    if backend == "numpy":
+        return numpy_twin
+    raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+
+
 def boundary_integrals(points, starts, tangents, normals, lengths, nu, G,
                        shape_coeffs=None, node_map=None, n_nodes=None, backend="numba"):
     """u* and t* element integrals with the chosen back end ("numba" or "numpy")."""
-    if backend == "numba":
-        f = boundary_integrals_numba
-    elif backend == "numpy":
-        f = boundary_integrals_numpy
-    else:
-        raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+    f = _backend(backend, boundary_integrals_numba, boundary_integrals_numpy)
     return f(points, starts, tangents, normals, lengths, nu, G, shape_coeffs, node_map,
              n_nodes)
 
@@ -504,11 +508,6 @@ def boundary_integrals(points, starts, tangents, normals, lengths, nu, G,
 def interior_integrals(points, starts, tangents, normals, lengths, nu, G,
                        shape_coeffs=None, node_map=None, n_nodes=None, backend="numba"):
     """D and S element integrals with the chosen back end ("numba" or "numpy")."""
-    if backend == "numba":
-        f = interior_integrals_numba
-    elif backend == "numpy":
-        f = interior_integrals_numpy
-    else:
-        raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+    f = _backend(backend, interior_integrals_numba, interior_integrals_numpy)
     return f(points, starts, tangents, normals, lengths, nu, G, shape_coeffs, node_map,
              n_nodes)

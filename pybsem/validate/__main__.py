@@ -154,8 +154,6 @@ def measured_block(out="docs") -> str:
 
 
 def run_all(out="docs", quick=False, stability=True, log=print):
-    import os
-
     from . import brazilian as bz
 
     bz.run(out=out, quick=quick, log=log)

@@ -31,7 +31,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 __all__ = ["BrazilianFEM", "disk_mesh", "fem_available"]
@@ -117,7 +116,7 @@ class BrazilianFEM:
     timings: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        from skfem import Basis, ElementTriP2, ElementVector, asm, condense  # noqa: F401
+        from skfem import Basis, ElementTriP2, ElementVector, asm
         from skfem.models.elasticity import linear_elasticity
 
         t0 = time.perf_counter()
