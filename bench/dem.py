@@ -39,6 +39,8 @@ import time
 
 import numpy as np
 
+from pybsem import lammps_input
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 SHAPES = os.path.join(REPO, "inputs", "shapes.txt")
@@ -152,35 +154,23 @@ def load_force(nx):
 def input_ours(data, thetafile, n, nx, W, steps, gravity=GRAVITY, damp_local=0.0,
                dump=None):
     top_first = n - nx + 1
-    lines = f"""# pybsem bench: pair bsem, {n} octagons
-units si
-dimension 2
-atom_style sphere
-boundary f f p
-newton off
-comm_modify vel yes
-atom_modify map array
-read_data {data}
-# the packing fills only the bottom of the box: even out the ranks' sub-domains
-balance 1.0 shift xy 20 1.0
-fix shapes all bsem/shape {SHAPES} density {RHO} thickness 1.0
-set group all i_shape 4
-variable th atomfile {thetafile}
-set group all d_theta v_th
-pair_style bsem kn {KN} kt {KT} mu {MU} damp_normal {ZETA}
-pair_coeff * *
-neighbor {SKIN} bin
-neigh_modify delay 0 every 1 check yes
-timestep {DT}
-fix move all bsem/nve2d damp_local {damp_local}
-fix box all bsem/wall xlo 0.0 xhi {W:.17g} ylo 0.0
-group top id >= {top_first}
+    lines = (f"# pybsem bench: pair bsem, {n} octagons\n" + lammps_input.preamble()
+             + f"read_data {data}\n"
+             "# the packing fills only the bottom of the box: even out the ranks' sub-domains\n"
+             "balance 1.0 shift xy 20 1.0\n"
+             + lammps_input.shape_fix(SHAPES, RHO, thickness=1.0)
+             + f"set group all i_shape 4\nvariable th atomfile {thetafile}\n"
+             "set group all d_theta v_th\n"
+             + lammps_input.contact_model(kn=KN, kt=KT, mu=MU, damp_normal=ZETA, dt=DT,
+                                          skin=SKIN, damp_local=damp_local)
+             + lammps_input.walls(xlo=0.0, xhi=W, ylo=0.0)
+             + f"""group top id >= {top_first}
 fix grav all gravity {gravity} vector 0 -1 0
 fix load top addforce 0.0 {-load_force(nx):.10g} 0.0
 thermo_style custom step ke
 thermo {max(steps, 1)}
 run {steps}
-"""
+""")
     if dump:
         lines += (f"write_dump all custom {dump} id x y d_theta modify format float %.17g "
                   "sort id\n")
@@ -189,14 +179,9 @@ run {steps}
 
 def input_theirs(data, n, nx, W, steps):
     top_first = n - nx + 1
-    return f"""# pybsem bench: pair body/rounded/polygon, {n} octagons
-units si
-dimension 2
-atom_style body rounded/polygon 1 8
-boundary f f p
-comm_modify vel yes
-atom_modify map array
-read_data {data}
+    return (f"# pybsem bench: pair body/rounded/polygon, {n} octagons\n"
+            + lammps_input.preamble(atom_style="body rounded/polygon 1 8", newton=None)
+            + f"""read_data {data}
 # the packing fills only the bottom of the box: even out the ranks' sub-domains
 balance 1.0 shift xy 20 1.0
 pair_style body/rounded/polygon {C_N:.10g} {C_T:.10g} 0.0 1.0 0.0
@@ -214,7 +199,7 @@ fix load top addforce 0.0 {-load_force(nx):.10g} 0.0
 thermo_style custom step ke
 thermo {max(steps, 1)}
 run {steps}
-"""
+""")
 
 
 def run_lmp(inp, log, ranks, cwd):
