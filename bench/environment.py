@@ -27,8 +27,37 @@ def version(mod):
         return "not installed"
 
 
+# how an environment variable's directory is named in the record (no machine paths)
+_PATH_NAMES = {"LD_LIBRARY_PATH": "<Python's lib dir>", "LAMMPS_PLUGIN_PATH": "<plugin build dir>"}
+
+
+def describe_command(cmd: str) -> str:
+    """``cmd`` (e.g. ``$LMP``) without machine paths: ``VAR=/a/b`` becomes ``VAR=<...>``
+    (named for the known variables), any other absolute path its last component."""
+    words = []
+    for w in cmd.split():
+        var, eq, val = w.partition("=")
+        if eq and val.startswith("/"):
+            words.append(var + "=" + _PATH_NAMES.get(var, "<dir>"))
+        elif w.startswith("/"):
+            words.append(os.path.basename(w))
+        else:
+            words.append(w)
+    return " ".join(words)
+
+
+def without_machine_paths(text: str) -> str:
+    """A recorded environment text with the ``run as:`` command described by
+    :func:`describe_command` (records written before it carried the full paths)."""
+    head, sep, cmd = text.partition("run as: ")
+    if not sep:
+        return text
+    cmd, nl, rest = cmd.partition("\n")
+    return head + sep + describe_command(cmd) + nl + rest
+
+
 def main():
-    lmp = os.environ.get("LMP", "lmp")
+    lmp = describe_command(os.environ.get("LMP", "lmp"))
     lines = [
         f"date (UTC)     {time.strftime('%Y-%m-%d %H:%M', time.gmtime())}",
         f"load average   {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min; 2 cores)",

@@ -16,6 +16,8 @@ import statistics
 
 import numpy as np
 
+from environment import without_machine_paths
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 
@@ -271,7 +273,7 @@ def stress_table(s):
 def machine_block(m):
     if not m:
         return "(not recorded)"
-    return "```\n" + m.strip() + "\n```"
+    return "```\n" + without_machine_paths(m.strip()) + "\n```"
 
 
 def plots(dem, fits, bem, stress_pts, figdir, extra_rows=None, prof=None):
