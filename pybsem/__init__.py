@@ -6,7 +6,7 @@ contact forces; a boundary element method turns them into the sub-particle stres
 The top-level names are loaded on first use, so ``import pybsem`` stays light:
 
 - :class:`Spheropolygon`, :class:`Disk` (``pybsem.geometry``): shapes and BEM boundaries;
-- :class:`StressSolver`, :func:`principal_stresses` (``pybsem.solver``).
+- :class:`StressSolver` (``pybsem.solver``), :func:`principal_stresses` (``pybsem.frames``).
 """
 
 __version__ = "0.1.0"
@@ -17,7 +17,7 @@ _LAZY = {
     "Spheropolygon": "geometry",
     "Disk": "geometry",
     "StressSolver": "solver",
-    "principal_stresses": "solver",
+    "principal_stresses": "frames",
 }
 
 

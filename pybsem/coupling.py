@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frames import to_local  # noqa: F401  (re-exported)
 from .geometry import Boundary, Disk, _as_points
 
 __all__ = ["ElementLoads", "parse_roles", "assign_contacts", "contact_tractions",
@@ -330,26 +331,3 @@ def contact_tractions(target, forces, at, roles, vertices=None, edges=None,
     b = _boundary_of(target)
     loads = assign_contacts(b, forces, at, roles, vertices, edges, node_tol)
     return loads.dense(b, thickness)
-
-
-def to_local(points, forces, position, theta):
-    """Global contact points and forces to a particle's local frame.
-
-    Parameters
-    ----------
-    points, forces : (k, 2) array_like
-        Global contact points (m) and forces (N).
-    position : (2,) array_like
-        The particle's centroid, m.
-    theta : float
-        Orientation, rad (local to global: ``X = s + R(theta) x``).
-
-    Returns
-    -------
-    points_local, forces_local : (k, 2) ndarrays
-    """
-    c, s = np.cos(theta), np.sin(theta)
-    Rt = np.array([[c, s], [-s, c]])          # R(theta)^T
-    p = np.atleast_2d(np.asarray(points, float)) - np.asarray(position, float)[None, :]
-    f = np.atleast_2d(np.asarray(forces, float))
-    return p @ Rt.T, f @ Rt.T

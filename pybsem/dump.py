@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._files import atomic_write_text
+from .frames import rotation, to_local  # noqa: F401  (rotation: re-exported)
 from .shapes import NAME_RE, Shape, ShapeError
 
 __all__ = [
@@ -79,12 +80,6 @@ class DumpFormatError(ValueError):
         if line is not None:
             where += f":{line}"
         super().__init__(f"{where}: {message}")
-
-
-def rotation(theta: float) -> np.ndarray:
-    """R(theta): local to global, X = s + R(theta) x_local."""
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 @dataclass
@@ -292,14 +287,10 @@ class ContactDump:
         i = self.particle_index(particle_id)
         sl = slice(int(self._start[i]), int(self._stop[i]))
         c = self.contacts
-        th = float(self.particles["theta"][i])
-        co, si = math.cos(th), math.sin(th)
-        dx = c["px"][sl] - self.particles["x"][i]
-        dy = c["py"][sl] - self.particles["y"][i]
-        fx, fy = c["fx"][sl], c["fy"][sl]
-        # R(-theta) = [[c, s], [-s, c]]
-        pts = np.column_stack([co * dx + si * dy, -si * dx + co * dy])
-        frc = np.column_stack([co * fx + si * fy, -si * fx + co * fy])
+        pts, frc = to_local(np.column_stack([c["px"][sl], c["py"][sl]]),
+                            np.column_stack([c["fx"][sl], c["fy"][sl]]),
+                            (self.particles["x"][i], self.particles["y"][i]),
+                            float(self.particles["theta"][i]))
         return LocalContacts(pts, frc, c["role"][sl], c["vertex"][sl], c["edge"][sl],
                              c["partner"][sl], c["delta"][sl],
                              self.shapes[int(self.particles["shape"][i]) - 1])

@@ -36,6 +36,7 @@ import numpy as np
 
 from . import coupling
 from .bem import assembly, regularise
+from .frames import principal_stresses, rotate_stress  # noqa: F401  (re-exported)
 from .geometry import Disk, Spheropolygon, _as_points
 
 __all__ = ["StressSolver", "LoadImbalance", "principal_stresses", "rotate_stress",
@@ -189,47 +190,6 @@ class LoadImbalance:
     def relative(self):
         """The larger of the two relative imbalances."""
         return max(self.relative_force, self.relative_moment)
-
-
-def principal_stresses(sigma):
-    """Principal stresses and direction.
-
-    Parameters
-    ----------
-    sigma : (m, 3) array_like
-        ``sigma_xx, sigma_yy, sigma_xy`` (Pa, tension positive).
-
-    Returns
-    -------
-    (m, 3) ndarray
-        ``sigma_1 >= sigma_2`` (Pa) and the angle of the ``sigma_1`` direction from the x
-        axis (rad, in (-pi/2, pi/2]).
-    """
-    s = np.atleast_2d(np.asarray(sigma, float))
-    c = 0.5 * (s[:, 0] + s[:, 1])
-    r = np.hypot(0.5 * (s[:, 0] - s[:, 1]), s[:, 2])
-    th = 0.5 * np.arctan2(2 * s[:, 2], s[:, 0] - s[:, 1])
-    th = np.where(th <= -0.5 * np.pi, th + np.pi, th)
-    return np.column_stack([c + r, c - r, th])
-
-
-def rotate_stress(sigma, theta):
-    """Rotate stress tensors by ``theta`` (rad): local frame to global (``R s R^T``).
-
-    Parameters
-    ----------
-    sigma : (m, 3) array_like
-        ``sigma_xx, sigma_yy, sigma_xy`` in the local frame, Pa.
-    theta : float
-        The particle's orientation, rad.
-    """
-    s = np.atleast_2d(np.asarray(sigma, float))
-    c, si = math.cos(theta), math.sin(theta)
-    c2, s2, cs = c * c, si * si, c * si
-    xx = c2 * s[:, 0] + s2 * s[:, 1] - 2 * cs * s[:, 2]
-    yy = s2 * s[:, 0] + c2 * s[:, 1] + 2 * cs * s[:, 2]
-    xy = cs * (s[:, 0] - s[:, 1]) + (c2 - s2) * s[:, 2]
-    return np.column_stack([xx, yy, xy])
 
 
 @dataclass
