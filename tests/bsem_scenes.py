@@ -1,6 +1,9 @@
-"""LAMMPS input pieces for the plugin tests (small scenes, written as text)."""
+"""LAMMPS input pieces for the plugin tests (small scenes, written as text with
+pybsem.lammps_input)."""
 
 import math
+
+from pybsem import lammps_input
 
 # a disk of radius 1 cm, a square of core half-side 1 cm, a regular octagon; a = 1 mm
 SHAPES = """# test shapes
@@ -39,19 +42,8 @@ def write_shapes(directory):
 
 
 def header(box, density=1000.0):
-    """Units, atom style, the box (xlo, xhi, ylo, yhi)."""
-    xlo, xhi, ylo, yhi = box
-    return f"""units si
-dimension 2
-atom_style sphere
-boundary f f p
-newton off
-comm_modify vel yes
-atom_modify map array
-processors * 1 1
-region box block {xlo} {xhi} {ylo} {yhi} -0.5 0.5 units box
-create_box 1 box
-"""
+    """Units, atom style, the box (xlo, xhi, ylo, yhi); one processor column along x."""
+    return lammps_input.preamble(processors="* 1 1") + lammps_input.box(*box)
 
 
 def particles(parts, density=1000.0, shapes="shapes.txt"):
@@ -59,7 +51,7 @@ def particles(parts, density=1000.0, shapes="shapes.txt"):
     s = ""
     for p in parts:
         s += f"create_atoms 1 single {p[0]!r} {p[1]!r} 0.0 units box\n"
-    s += f"fix shapes all bsem/shape {shapes} density {density}\n"
+    s += lammps_input.shape_fix(shapes, density)
     for k, p in enumerate(parts, start=1):
         s += f"set atom {k} i_shape {p[2]}\nset atom {k} d_theta {p[3]!r}\n"
         if len(p) > 4:
@@ -68,13 +60,9 @@ def particles(parts, density=1000.0, shapes="shapes.txt"):
 
 
 def physics(kn=1e7, kt=2e6, mu=0.5, zeta=0.0, dt=1e-6, alpha=0.0):
-    return f"""pair_style bsem kn {kn!r} kt {kt!r} mu {mu!r} damp_normal {zeta!r}
-pair_coeff * *
-neighbor 0.002 bin
-neigh_modify delay 0 every 1 check yes
-timestep {dt!r}
-fix move all bsem/nve2d damp_local {alpha!r}
-"""
+    """pair bsem, the neighbour list, the time step and fix bsem/nve2d."""
+    return lammps_input.contact_model(kn=kn, kt=kt, mu=mu, damp_normal=zeta, dt=dt, skin=0.002,
+                                      damp_local=alpha)
 
 
 def packing(n_per_row=6, rows=4, seed=7, jitter=0.3, s=0.032):
@@ -105,9 +93,9 @@ def packing_scene(n_per_row=6, rows=4, seed=7, zeta=0.0, alpha=0.3, fy=-2000.0, 
     return (header((-0.01, width + 0.01, -0.01, 2 * height))
             + particles(parts)
             + physics(kn=1e7, kt=2e6, mu=0.5, zeta=zeta, dt=dt, alpha=alpha)
-            + f"""fix box all bsem/wall xlo 0.0 xhi {width!r} ylo 0.0
-fix bar all bsem/bar y {height!r} force {fy!r} mass 0.5 damping 4000 velocity {bar_velocity!r}
-thermo_style custom step ke f_bar[1] f_bar[3] f_box[6]
+            + lammps_input.walls(xlo=0.0, xhi=width, ylo=0.0)
+            + lammps_input.bar(y=height, force=fy, mass=0.5, damping=4000, velocity=bar_velocity)
+            + """thermo_style custom step ke f_bar[1] f_bar[3] f_box[6]
 thermo 500
 """)
 
@@ -141,8 +129,8 @@ def jammed_scene(nx=10, ny=6, overlap=2e-5, seed=3, zeta=0.2, alpha=0.5, fy=-500
     return (header((-0.01, width + 0.01, -0.01, 2 * height))
             + particles(parts)
             + physics(kn=1e7, kt=2e6, mu=0.5, zeta=zeta, dt=dt, alpha=alpha)
-            + f"""fix box all bsem/wall xlo {overlap!r} xhi {width!r} ylo {overlap!r}
-fix bar all bsem/bar y {height!r} force {fy!r} mass 0.5 damping {bar_damping!r}
-thermo_style custom step ke f_bar[1] f_bar[3] f_box[6]
+            + lammps_input.walls(xlo=overlap, xhi=width, ylo=overlap)
+            + lammps_input.bar(y=height, force=fy, mass=0.5, damping=bar_damping)
+            + """thermo_style custom step ke f_bar[1] f_bar[3] f_box[6]
 thermo 500
 """)
