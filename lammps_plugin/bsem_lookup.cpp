@@ -1,11 +1,10 @@
 #include "bsem_lookup.h"
 
-#include "fix_bsem_bar.h"
 #include "fix_bsem_shape.h"
-#include "fix_bsem_wall.h"
 #include "pair_bsem.h"
 
 #include "error.h"
+#include "fix.h"
 #include "force.h"
 #include "lammps.h"
 #include "modify.h"
@@ -51,19 +50,13 @@ const ContactLaw &LAMMPS_NS::bsem_contact_law(LAMMPS *lmp, const std::string &ca
 std::vector<BsemRecordSource> LAMMPS_NS::bsem_record_sources(LAMMPS *lmp)
 {
   std::vector<BsemRecordSource> out;
-  auto *pair = dynamic_cast<PairBsem *>(lmp->force->pair_match("bsem", 1));
-  if (pair)
-    out.push_back({"pair bsem", &pair->contact_records(), (long long) pair->records_step()});
-  for (Fix *f : lmp->modify->get_fix_by_style("^bsem/wall$")) {
-    auto *w = dynamic_cast<FixBsemWall *>(f);
-    out.push_back({std::string("fix ") + f->id + " bsem/wall", &w->contact_records(),
-                   (long long) w->records_step()});
-  }
-  for (Fix *f : lmp->modify->get_fix_by_style("^bsem/bar$")) {
-    auto *b = dynamic_cast<FixBsemBar *>(f);
-    out.push_back({std::string("fix ") + f->id + " bsem/bar", &b->contact_records(),
-                   (long long) b->records_step()});
-  }
+  auto add = [&out](const std::string &name, const ContactRecordSource *src) {
+    if (src) out.push_back({name, &src->contact_records(), (long long) src->records_step()});
+  };
+  add("pair bsem", dynamic_cast<ContactRecordSource *>(lmp->force->pair_match("bsem", 1)));
+  for (const char *style : {"bsem/wall", "bsem/bar"})
+    for (Fix *f : lmp->modify->get_fix_by_style(std::string("^") + style + "$"))
+      add(std::string("fix ") + f->id + " " + style, dynamic_cast<ContactRecordSource *>(f));
   return out;
 }
 
@@ -72,11 +65,11 @@ std::vector<BsemRecordSource> LAMMPS_NS::bsem_record_sources(LAMMPS *lmp)
 std::vector<BsemWallInfo> LAMMPS_NS::bsem_walls(LAMMPS *lmp, const std::string &caller)
 {
   std::vector<BsemWallInfo> out;
-  for (Fix *f : lmp->modify->get_fix_by_style("^bsem/wall$"))
-    for (const BsemLine &l : dynamic_cast<FixBsemWall *>(f)->lines())
-      out.push_back({-l.wall_id, bsem_wall_name(l.wall_id), l.position, f->id});
-  for (Fix *f : lmp->modify->get_fix_by_style("^bsem/bar$"))
-    out.push_back({-BSEM_BAR, "bar", dynamic_cast<FixBsemBar *>(f)->position(), f->id});
+  for (const char *style : {"^bsem/wall$", "^bsem/bar$"})
+    for (Fix *f : lmp->modify->get_fix_by_style(style)) {
+      auto *src = dynamic_cast<ContactRecordSource *>(f);
+      if (src) src->append_lines(out);
+    }
   std::sort(out.begin(), out.end(),
             [](const BsemWallInfo &a, const BsemWallInfo &b) { return a.partner > b.partner; });
   for (size_t k = 1; k < out.size(); k++)

@@ -1,11 +1,12 @@
 /* Finding the plugin's shared objects from any style: the single fix bsem/shape, the
    pair style bsem and its contact law, and every source of contact records (the pair, each
-   fix bsem/wall and fix bsem/bar). Errors name the style that asked. */
+   fix bsem/wall and fix bsem/bar, seen through contact_record_source.h). Errors name the
+   style that asked. */
 #ifndef BSEM_LOOKUP_H
 #define BSEM_LOOKUP_H
 
 #include "contact_law.h"
-#include "contact_record.h"
+#include "contact_record_source.h"
 
 #include <string>
 #include <vector>
@@ -34,14 +35,6 @@ struct BsemRecordSource {
 
 // Every source present: the pair style (if bsem), then every bsem/wall and bsem/bar fix.
 std::vector<BsemRecordSource> bsem_record_sources(LAMMPS *lmp);
-
-// One wall or bar for the WALLS section of the contact dump.
-struct BsemWallInfo {
-  int partner;             // -wall_id (xlo -1, xhi -2, ylo -3, yhi -4, bar -5)
-  std::string name;        // xlo, xhi, ylo, yhi, bar
-  double position;         // x or y of the line
-  std::string fix_id;      // the fix that owns it
-};
 
 // Every wall and bar of every bsem/wall and bsem/bar fix, sorted by wall id
 // (error naming `caller` if two fixes define the same wall).

@@ -1,24 +1,27 @@
 /* Per-atom slots of tangential contact history (see contact_history.h). */
 #include "contact_history.h"
 
-#include "fix_bsem_shape.h"
-
 #include "atom.h"
 #include "error.h"
 #include "update.h"
 
 using namespace LAMMPS_NS;
 
-ContactHistory::ContactHistory(LAMMPS *lmp, FixBsemShape *shapefix) :
-    Pointers(lmp), fix(shapefix), array(nullptr), nslot(0)
+ContactHistory::ContactHistory(LAMMPS *lmp) : Pointers(lmp), array(nullptr), nslot(0)
 {
   refresh();
 }
 
 void ContactHistory::refresh()
 {
-  array = fix->history_array();
-  nslot = fix->history_slots();
+  int flag = -1, cols = 0;
+  const int index = atom->find_custom(NAME, flag, cols);
+  if (index < 0 || flag != 1 || cols % NVALUE != 0 || cols == 0)
+    error->all(FLERR, "The contact history d2_{} (a per-atom array of history_slots x {} "
+                      "doubles, created by fix bsem/shape) is missing or malformed",
+               NAME, NVALUE);
+  array = atom->darray[index];
+  nslot = cols / NVALUE;
 }
 
 double ContactHistory::dt() const

@@ -1,7 +1,8 @@
 /* Tangential contact history in per-atom slots (docs/contact-model.md 2-4).
 
-   The slots live in the per-atom array d2_bsem_history of fix bsem/shape (a fix
-   property/atom, so LAMMPS migrates it with the atom and writes it to restart files).
+   The slots live in the per-atom array d2_bsem_history (NAME below), a fix property/atom
+   that fix bsem/shape creates, so LAMMPS migrates it with the atom and writes it to restart
+   files; this class finds it by name.
    Every atom has nslots slots of NVALUE doubles, packed from slot 0 (partner == 0 ends
    the used slots):
        [0] partner   particle tag (> 0) or -wall_id (< 0)
@@ -36,16 +37,17 @@
 
 namespace LAMMPS_NS {
 
-class FixBsemShape;
-
 class ContactHistory : protected Pointers {
  public:
   static constexpr int NVALUE = 5;            // doubles per slot
   static constexpr int DEFAULT_SLOTS = 24;    // the one default (fix bsem/shape history_slots)
+  static constexpr const char *NAME = "bsem_history";    // the per-atom array d2_bsem_history
 
-  ContactHistory(LAMMPS *lmp, FixBsemShape *shapefix);
+  explicit ContactHistory(LAMMPS *lmp);
 
-  void refresh();    // fetch the (possibly reallocated) array; call before each evaluation
+  // fetch the (possibly reallocated) array; call before each evaluation. error->all if it
+  // does not exist (fix bsem/shape creates it)
+  void refresh();
   int nslots() const { return nslot; }
   // the dt to pass to contact_force(): 0 during setup (history frozen), else update->dt
   double dt() const;
@@ -66,7 +68,6 @@ class ContactHistory : protected Pointers {
   const double *slots(int i) const { return array[i]; }
 
  private:
-  FixBsemShape *fix;
   double **array;
   void compact(int i, double owner, bool all);
   int nslot;

@@ -102,7 +102,7 @@ void FixBsemBar::init()
   law = bsem_contact_law(lmp, who);
   fshape = bsem_shape_fix(lmp, who);
   delete history;
-  history = new ContactHistory(lmp, fshape);
+  history = new ContactHistory(lmp);
   bsem_walls(lmp, who);
   dtf = 0.5 * update->dt / mass;
   extreme = BsemExtreme();
@@ -198,6 +198,13 @@ double FixBsemBar::compute_scalar()
 {
   return ybar;
 }
+
+void FixBsemBar::append_lines(std::vector<BsemWallInfo> &out) const
+{
+  out.push_back({-BSEM_BAR, "bar", ybar, id});
+}
+
+/* ---------------------------------------------------------------------- */
 
 /* ----------------------------------------------------------------------
    1 y, 2 v, 3 reaction fy (force of the particles on the bar), 4 applied FY,

@@ -16,7 +16,7 @@ FixStyle(bsem/bar,FixBsemBar);
 #include "fix.h"
 
 #include "bsem_line_contact.h"
-#include "contact_record.h"
+#include "contact_record_source.h"
 
 #include <string>
 #include <vector>
@@ -26,7 +26,7 @@ namespace LAMMPS_NS {
 class ContactHistory;
 class FixBsemShape;
 
-class FixBsemBar : public Fix {
+class FixBsemBar : public Fix, public ContactRecordSource {
  public:
   FixBsemBar(class LAMMPS *, int, char **);
   ~FixBsemBar() override;
@@ -43,8 +43,11 @@ class FixBsemBar : public Fix {
   void write_restart(FILE *) override;
   void restart(char *) override;
 
-  const std::vector<ContactRecord> &contact_records() const { return records; }
-  bigint records_step() const { return rec_step; }    // -1: no evaluation yet
+  // ContactRecordSource
+  const std::vector<ContactRecord> &contact_records() const override { return records; }
+  bigint records_step() const override { return rec_step; }    // -1: no evaluation yet
+  void append_lines(std::vector<BsemWallInfo> &out) const override;
+
   double position() const { return ybar; }
   double velocity() const { return vbar; }
   double applied_force() const { return fapplied; }

@@ -3,13 +3,11 @@
 #include "fix_bsem_shape.h"
 
 #include "contact_history.h"
-#include "pair_bsem.h"
 
 #include "atom.h"
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
-#include "force.h"
 #include "group.h"
 #include "modify.h"
 #include "utils.h"
@@ -25,7 +23,6 @@ using namespace FixConst;
 namespace {
 const char *const SHAPE_NAME = "shape";             // i_shape
 const char *const THETA_NAME = "theta";             // d_theta
-const char *const HIST_NAME = "bsem_history";       // d2_bsem_history
 }    // namespace
 
 FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
@@ -102,10 +99,10 @@ void FixBsemShape::post_constructor()
     error->all(FLERR, "Fix bsem/shape: only one of i_shape and d_theta exists; define both "
                       "(or neither, then this fix creates them)");
   }
-  const int ih = atom->find_custom(HIST_NAME, flag, cols);
+  const int ih = atom->find_custom(ContactHistory::NAME, flag, cols);
   if (ih < 0) {
     if (!modify->get_fix_by_id(id_hist))
-      modify->add_fix(fmt::format("{} all property/atom d2_{} {}", id_hist, HIST_NAME,
+      modify->add_fix(fmt::format("{} all property/atom d2_{} {}", id_hist, ContactHistory::NAME,
                                   nslots * ContactHistory::NVALUE));
   }
   find_indices();
@@ -153,7 +150,7 @@ void FixBsemShape::find_indices()
   if (!ghost)
     error->all(FLERR, "Fix bsem/shape: d_theta must be communicated to ghost atoms (fix "
                       "property/atom ... ghost yes)");
-  ihist = atom->find_custom(HIST_NAME, flag, cols);
+  ihist = atom->find_custom(ContactHistory::NAME, flag, cols);
   if (ihist < 0 || flag != 1 || cols != nslots * ContactHistory::NVALUE)
     error->all(FLERR,
                "Fix bsem/shape: d2_bsem_history must be a floating-point per-atom array of {} "
@@ -165,7 +162,6 @@ int FixBsemShape::setmask()
 {
   int mask = 0;
   mask |= PRE_FORCE;
-  mask |= POST_RUN;
   return mask;
 }
 
@@ -213,13 +209,6 @@ void FixBsemShape::apply_properties()
     }
     m_min = 0.0;
   }
-}
-
-void FixBsemShape::post_run()
-{
-  // the once-per-run report of pair bsem's extreme overlaps (contact-model.md 6)
-  auto *pair = dynamic_cast<PairBsem *>(force->pair);
-  if (pair) pair->report_extremes();
 }
 
 void FixBsemShape::setup_pre_force(int)
@@ -270,11 +259,6 @@ void FixBsemShape::global_vertices(int i, double *xy) const
     xy[2 * k] = x0 + (c * s.x[k] - sn * s.y[k]);
     xy[2 * k + 1] = y0 + (sn * s.x[k] + c * s.y[k]);
   }
-}
-
-double **FixBsemShape::history_array() const
-{
-  return atom->darray[ihist];
 }
 
 int *FixBsemShape::shape_vector() const

@@ -35,7 +35,6 @@ class FixBsemShape : public Fix {
   void init() override;
   void setup_pre_force(int) override;
   void pre_force(int) override;
-  void post_run() override;
   void write_restart(FILE *) override;
   void restart(char *) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
@@ -60,7 +59,6 @@ class FixBsemShape : public Fix {
   double density() const { return rho; }
   const std::string &file() const { return path; }
   int history_slots() const { return nslots; }
-  double **history_array() const;    // atom->darray of d2_bsem_history (nslots*NVALUE wide)
   int *shape_vector() const;         // atom->ivector of i_shape
   double *theta_vector() const;      // atom->dvector of d_theta
 

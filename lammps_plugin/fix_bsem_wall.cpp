@@ -88,7 +88,7 @@ void FixBsemWall::init()
   law = bsem_contact_law(lmp, who);
   fshape = bsem_shape_fix(lmp, who);
   delete history;
-  history = new ContactHistory(lmp, fshape);
+  history = new ContactHistory(lmp);
   bsem_walls(lmp, who);    // error if another fix defines one of these walls
   extreme = BsemExtreme();
 }
@@ -152,6 +152,14 @@ void FixBsemWall::post_run()
 {
   bsem_report_extreme(lmp, extreme, who);
   extreme = BsemExtreme();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBsemWall::append_lines(std::vector<BsemWallInfo> &out) const
+{
+  for (const BsemLine &l : walls)
+    out.push_back({-l.wall_id, bsem_wall_name(l.wall_id), l.position, id});
 }
 
 /* ---------------------------------------------------------------------- */

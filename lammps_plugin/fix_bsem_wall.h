@@ -15,7 +15,7 @@ FixStyle(bsem/wall,FixBsemWall);
 #include "fix.h"
 
 #include "bsem_line_contact.h"
-#include "contact_record.h"
+#include "contact_record_source.h"
 
 #include <string>
 #include <vector>
@@ -25,7 +25,7 @@ namespace LAMMPS_NS {
 class ContactHistory;
 class FixBsemShape;
 
-class FixBsemWall : public Fix {
+class FixBsemWall : public Fix, public ContactRecordSource {
  public:
   FixBsemWall(class LAMMPS *, int, char **);
   ~FixBsemWall() override;
@@ -36,9 +36,11 @@ class FixBsemWall : public Fix {
   void post_run() override;
   double compute_vector(int) override;
 
-  const std::vector<ContactRecord> &contact_records() const { return records; }
-  bigint records_step() const { return rec_step; }    // -1: no evaluation yet
-  const std::vector<BsemLine> &lines() const { return walls; }
+  // ContactRecordSource
+  const std::vector<ContactRecord> &contact_records() const override { return records; }
+  bigint records_step() const override { return rec_step; }    // -1: no evaluation yet
+  void append_lines(std::vector<BsemWallInfo> &out) const override;
+
 
  private:
   std::vector<BsemLine> walls;

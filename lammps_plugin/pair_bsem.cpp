@@ -158,7 +158,7 @@ void PairBsem::init_style()
   check_time_step();
 
   delete history;
-  history = new ContactHistory(lmp, fshape);
+  history = new ContactHistory(lmp);
 
   neighbor->add_request(this, NeighConst::REQ_SIZE);
 }
@@ -212,7 +212,12 @@ void PairBsem::report_extremes()
   worst_ratio = 0.0;
 }
 
-void PairBsem::finish() {}
+/* Called by LAMMPS at the end of every run and minimisation (collective): the once-per-run
+   report of extreme overlaps (contact-model.md 6). */
+void PairBsem::finish()
+{
+  report_extremes();
+}
 
 namespace {
 inline unsigned long long mix64(unsigned long long z)

@@ -15,7 +15,7 @@ PairStyle(bsem,PairBsem);
 #include "pair.h"
 
 #include "contact_law.h"
-#include "contact_record.h"
+#include "contact_record_source.h"
 
 #include <vector>
 
@@ -24,7 +24,7 @@ namespace LAMMPS_NS {
 class ContactHistory;
 class FixBsemShape;
 
-class PairBsem : public Pair {
+class PairBsem : public Pair, public ContactRecordSource {
  public:
   PairBsem(class LAMMPS *);
   ~PairBsem() override;
@@ -34,7 +34,7 @@ class PairBsem : public Pair {
   void init_style() override;
   double init_one(int, int) override;
   void setup() override;
-  void finish() override;
+  void finish() override;    // end of a run: the report of extreme overlaps
   void write_restart(FILE *) override;
   void read_restart(FILE *) override;
   void write_restart_settings(FILE *) override;
@@ -44,10 +44,9 @@ class PairBsem : public Pair {
   // this style's contact law (the walls and the bar may use it)
   const ContactLaw &law() const { return claw; }
   double dt_safety() const { return safety; }
-  // the contacts of the last force evaluation, one per local particle and contact
-  const std::vector<ContactRecord> &contact_records() const { return records; }
-  // the timestep of that evaluation (-1 before the first)
-  bigint records_step() const { return records_at; }
+  // ContactRecordSource: the contacts of the last force evaluation and its timestep
+  const std::vector<ContactRecord> &contact_records() const override { return records; }
+  bigint records_step() const override { return records_at; }
   // a hash of this rank's particles (ids, x, y, theta) at that evaluation, and now: they
   // differ when the particles were moved, added or removed since (displace_atoms, set, ...)
   unsigned long long records_state() const { return records_hash; }
@@ -56,8 +55,6 @@ class PairBsem : public Pair {
   // over the current run: contacts with delta > min(a1, a2) (this rank), largest delta/a
   bigint extreme_count() const { return n_extreme; }
   double extreme_ratio() const { return worst_ratio; }
-  // collective: warns (rank 0) with the run's count and largest delta/a, then resets
-  void report_extremes();
 
  protected:
   ContactLaw claw;
@@ -77,6 +74,8 @@ class PairBsem : public Pair {
   unsigned long long records_hash;
 
   void allocate();
+  // collective: warns (rank 0) with the run's count and largest delta/a, then resets
+  void report_extremes();
   void build_vertex_cache();
   void check_time_step();
 };

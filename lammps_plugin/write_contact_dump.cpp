@@ -1,8 +1,8 @@
 #include "write_contact_dump.h"
 
 #include "bsem_lookup.h"
+#include "bsem_quasistatic.h"
 #include "contact_record.h"
-#include "fix_bsem_quasistatic.h"
 #include "fix_bsem_shape.h"
 #include "pair_bsem.h"
 
@@ -10,6 +10,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "fix.h"
 #include "modify.h"
 #include "update.h"
 #include "utils.h"
@@ -130,12 +131,16 @@ std::string LAMMPS_NS::write_bsem_contact_dump(LAMMPS *lmp, const std::string &f
   // the criteria: from fix bsem/quasistatic if there is one, else the defaults for all atoms
   BsemQuasistaticState qs;
   auto qsfixes = lmp->modify->get_fix_by_style("^bsem/quasistatic$");
-  if (!qsfixes.empty()) {
-    qs = dynamic_cast<FixBsemQuasistatic *>(qsfixes.front())->state();
+  int dim = 0;
+  auto *criteria = qsfixes.empty() ? nullptr
+                                   : static_cast<BsemQuasistaticCriteria *>(qsfixes.front()->extract(
+                                         BsemQuasistaticCriteria::EXTRACT_NAME, dim));
+  if (criteria) {
+    qs = criteria->state(lmp);
   } else {
     double eps[4];
-    FixBsemQuasistatic::default_thresholds(lmp, caller, eps);
-    qs = FixBsemQuasistatic::evaluate(lmp, 1, eps);    // groupbit 1 = group all
+    BsemQuasistaticCriteria::default_thresholds(lmp, caller, eps);
+    qs = BsemQuasistaticCriteria::evaluate(lmp, 1, eps);    // groupbit 1 = group all
   }
 
   // my particle rows
