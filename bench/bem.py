@@ -143,17 +143,16 @@ def per_particle(solver, P, repeats, inner=200):
             (K[:, cols] @ vals)
     t2, _ = med(gemv, repeats)
     out = dict(per_particle_s=t / inner, linear_map_s=t2 / inner, loaded_columns=len(cols))
-    if hasattr(solver, "stress_many"):
-        # the batched call (one vectorised coupling and one product for k particles)
-        k = 256
-        F = np.tile(f, (k, 1))
-        AT = np.tile(at, (k, 1))
-        part = np.repeat(np.arange(k), len(f))
-        solver.stress_many(P, forces=F, at=AT, roles=roles * k, particle=part)
-        tb, _ = med(lambda: solver.stress_many(P, forces=F, at=AT, roles=roles * k,
-                                               particle=part), repeats)
-        out["batched_per_particle_s"] = tb / k
-        out["batch_k"] = k
+    # the batched call (one vectorised coupling and one product for k particles)
+    k = 256
+    F = np.tile(f, (k, 1))
+    AT = np.tile(at, (k, 1))
+    part = np.repeat(np.arange(k), len(f))
+    solver.stress_many(P, forces=F, at=AT, roles=roles * k, particle=part)
+    tb, _ = med(lambda: solver.stress_many(P, forces=F, at=AT, roles=roles * k,
+                                           particle=part), repeats)
+    out["batched_per_particle_s"] = tb / k
+    out["batch_k"] = k
     return out
 
 

@@ -2,6 +2,7 @@
 
 import csv
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,39 +10,61 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pybsem = pytest.importorskip("pybsem")
-if not hasattr(pybsem, "StressSolver"):  # pragma: no cover - while the BEM is being written
-    pytest.skip("pybsem.StressSolver not available", allow_module_level=True)
-
-from pybsem.validate import brazilian as bz  # noqa: E402
+from pybsem.validate import brazilian as bz
+from pybsem.validate.fem import fem_available
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_brazilian_quick_command_writes_csv(tmp_path):
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """One quick run of the command (BEM rows, and FEM rows when the fem extra is there):
+    (completed process, CSV rows)."""
+    out = tmp_path_factory.mktemp("brazilian")
     cp = subprocess.run(
         [sys.executable, "-m", "pybsem.validate", "brazilian", "--quick", "--elements", "32,64",
          "--schemes", "constant,default", "--no-uniform",
-         "--fem-sizes", "0.04", "--fem-solver", "splu", "--out", str(tmp_path)],
+         "--fem-sizes", "0.04", "--fem-solver", "splu", "--out", str(out)],
         capture_output=True, text=True, cwd=ROOT, timeout=120,
-        env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert cp.returncode == 0, cp.stderr
-    path = tmp_path / "figures" / "validation_brazilian.csv"
-    rows = list(csv.DictReader(path.open()))
+    path = out / "figures" / "validation_brazilian.csv"
+    return cp, list(csv.DictReader(path.open()))
+
+
+def test_brazilian_quick_command_writes_csv(quick_run):
+    """The BEM rows are always written; without the fem extra the FEM rows are left out and
+    the log says why (the command does not fail)."""
+    cp, rows = quick_run
     methods = {(r["method"], r["scheme"]) for r in rows}
     assert ("BEM", "constant") in methods
     assert any(m == "BEM" and "(default)" in s for m, s in methods)
-    assert any(m == "FEM" for m, _ in methods)
     for r in rows:
         for k in ("t_setup", "t_load", "err_centre", "err_diameter"):
             assert math.isfinite(float(r[k])) and float(r[k]) >= 0
         assert int(r["dof"]) > 0
+    ok, why = fem_available()
+    assert any(m == "FEM" for m, _ in methods) == ok
+    if not ok:
+        assert f"FEM reference skipped: {why}" in cp.stdout
+
+
+def test_brazilian_quick_command_fem_rows(quick_run):
+    """The FEM row of the same run (h = 0.04 m, 88 P2 elements): its centre error against
+    Hondros is that of a coarse second-order mesh (8.1e-2 measured), not a failed solve."""
+    pytest.importorskip("skfem", reason="the FEM reference needs the 'fem' extra (scikit-fem)")
+    pytest.importorskip("triangle", reason="the FEM reference needs the 'fem' extra (triangle)")
+    _, rows = quick_run
+    fem = [r for r in rows if r["method"] == "FEM"]
+    assert len(fem) == 1
+    assert 1e-2 < float(fem[0]["err_centre"]) < 0.2
+    assert int(fem[0]["dof"]) > 100
 
 
 def test_help():
     cp = subprocess.run([sys.executable, "-m", "pybsem.validate", "brazilian", "--help"],
                         capture_output=True, text=True, cwd=ROOT,
-                        env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+                        env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert cp.returncode == 0 and "--fem-sizes" in cp.stdout
 
 

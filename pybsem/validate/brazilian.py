@@ -92,10 +92,7 @@ def make_disk(n: int, arc_nodes: bool = True):
     import pybsem
 
     if arc_nodes:
-        try:
-            return pybsem.Disk(R, n_elements=n, nodes_at=arc_end_angles())
-        except TypeError:  # an older Disk without nodes_at
-            pass
+        return pybsem.Disk(R, n_elements=n, nodes_at=arc_end_angles())
     return pybsem.Disk(R, n_elements=n)
 
 
@@ -171,7 +168,7 @@ def bem_case(n: int, scheme: str | None, arc_nodes: bool = True, repeats: int | 
     cpu_single = min(x[1] for x in singles)
     e0, ed = errors(sig, pts, ic)
     nodes_ok = arc_nodes and _has_arc_nodes(solver)
-    ndof = 2 * len(getattr(solver, "displacement_nodes", solver.element_lengths))
+    ndof = 2 * len(solver.displacement_nodes)
     return {
         "method": "BEM",
         "scheme": (f"{solver.scheme} (default)" if scheme in (None, "default")
@@ -182,7 +179,7 @@ def bem_case(n: int, scheme: str | None, arc_nodes: bool = True, repeats: int | 
         "t_total": t_setup + t_points + t_load, "cpu_total": cpu, "t_single": t_single,
         "cpu_single": cpu_single, "load1": load1,
         "err_centre": e0, "err_diameter": ed, "sigma_xx_centre": float(sig[ic, 0]),
-        "note": f"scheme={getattr(solver, 'scheme', scheme)}",
+        "note": f"scheme={solver.scheme}",
     }
 
 

@@ -1,6 +1,7 @@
-"""Closed-form stress fields used as oracles (``/work/shared/docs/method.md`` section 6).
+"""Closed-form stress fields of plane elasticity used as oracles for the BEM (Hondros'
+Brazilian disk, Flamant's diametral point loads, a constant stress).
 
-Independent of the BEM code: numpy only. Stress is returned as ``(m, 3)`` arrays of
+Independent of the BEM code: numpy and the frame rotations of :mod:`pybsem.frames`. Stress is returned as ``(m, 3)`` arrays of
 ``(sigma_xx, sigma_yy, sigma_xy)``, tension positive, in the units of the load (Pa when
 ``p`` is a pressure in Pa, or ``P`` a force per unit thickness in N/m).
 
@@ -22,6 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..frames import rotate_stress, rotation
 
 __all__ = [
     "hondros_centre",
@@ -80,27 +83,15 @@ def diametral_point_loads(points, P: float, R: float) -> np.ndarray:
     return out
 
 
-def _rotate_stress(s: np.ndarray, theta: float) -> np.ndarray:
-    """Rotate stress tensors (m, 3) by +theta (counter-clockwise): Q s Q^T."""
-    c, sn = math.cos(theta), math.sin(theta)
-    sxx, syy, sxy = s[:, 0], s[:, 1], s[:, 2]
-    out = np.empty_like(s)
-    out[:, 0] = c * c * sxx - 2 * c * sn * sxy + sn * sn * syy
-    out[:, 1] = sn * sn * sxx + 2 * c * sn * sxy + c * c * syy
-    out[:, 2] = c * sn * (sxx - syy) + (c * c - sn * sn) * sxy
-    return out
-
-
 def rotated_diametral_point_loads(points, P: float, R: float, theta: float) -> np.ndarray:
     """:func:`diametral_point_loads` with the loaded diameter rotated by ``theta`` (CCW).
 
     The loads sit at R(-sin theta, cos theta) and its opposite.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))
-    c, sn = math.cos(theta), math.sin(theta)
-    # express the points in the frame where the loads are on the y axis (rotate by -theta)
-    local = np.column_stack([c * pts[:, 0] + sn * pts[:, 1], -sn * pts[:, 0] + c * pts[:, 1]])
-    return _rotate_stress(diametral_point_loads(local, P, R), theta)
+    # the points in the frame where the loads are on the y axis: R(-theta) x = x . R(theta)
+    local = pts @ rotation(theta)
+    return rotate_stress(diametral_point_loads(local, P, R), theta)
 
 
 def hondros_field(points, p: float, R: float, alpha: float, n_quad: int = 64) -> np.ndarray:
