@@ -10,9 +10,12 @@ particle attributes (``position``, ``theta``, ``ncontacts``, ``imbalance_force``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["read_results", "layout_of", "locate"]
+__all__ = ["read_results", "layout_of", "locate", "rotate_stress", "principal_stresses",
+           "to_global", "derived"]
 
 #: stacked dataset -> per-particle attribute of the same value
 _STACKED_ATTRS = {"positions": "position", "theta": "theta", "ncontacts": "ncontacts",
@@ -25,6 +28,56 @@ _STACKED_ATTRS = {"positions": "position", "theta": "theta", "ncontacts": "ncont
                   "shape_index": "shape_index", "dump_force": "dump_force",
                   "dump_torque": "dump_torque"}
 _FIELDS = ("points_global", "sigma", "sigma_global", "principal", "angle", "max_principal")
+
+
+def rotate_stress(sigma: np.ndarray, theta) -> np.ndarray:
+    """Rotate (m, 3) [sxx, syy, sxy] from the local to the global frame: R s R^T,
+    R = R(theta)."""
+    c, s = math.cos(theta), math.sin(theta)
+    sxx, syy, sxy = sigma[:, 0], sigma[:, 1], sigma[:, 2]
+    c2, s2, cs = c * c, s * s, c * s
+    out = np.empty_like(sigma)
+    out[:, 0] = c2 * sxx + s2 * syy - 2.0 * cs * sxy
+    out[:, 1] = s2 * sxx + c2 * syy + 2.0 * cs * sxy
+    out[:, 2] = cs * (sxx - syy) + (c2 - s2) * sxy
+    return out
+
+
+def principal_stresses(sigma: np.ndarray):
+    """(m, 2) [sigma_1, sigma_2] (sigma_1 >= sigma_2, tension positive) and the angle (rad,
+    in (-pi/2, pi/2]) of the sigma_1 direction from the x axis of sigma's frame."""
+    sxx, syy, sxy = sigma[:, 0], sigma[:, 1], sigma[:, 2]
+    c = 0.5 * (sxx + syy)
+    r = np.hypot(0.5 * (sxx - syy), sxy)
+    pr = np.column_stack([c + r, c - r])
+    ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    ang = np.where(ang <= -0.5 * np.pi, ang + np.pi, ang)
+    return pr, ang
+
+
+def to_global(pts, theta, s):
+    """Local points (m, 2) of a particle at centroid ``s``, orientation ``theta`` -> global:
+    X = s + R(theta) x."""
+    c, sn = math.cos(theta), math.sin(theta)
+    return np.column_stack([s[0] + c * pts[:, 0] - sn * pts[:, 1],
+                            s[1] + sn * pts[:, 0] + c * pts[:, 1]])
+
+
+def derived(sigma, theta, s, points, quantities):
+    """Everything that is stored for one particle (computed on rank 0 only)."""
+    sg = rotate_stress(sigma, theta)
+    res = {"points_global": to_global(points, theta, s), "_sigma_global": sg}
+    if "sigma" in quantities:
+        res["sigma"] = sigma
+        res["sigma_global"] = sg
+    if "principal" in quantities or "max_principal" in quantities:
+        pr, ang = principal_stresses(sg)
+        if "principal" in quantities:
+            res["principal"] = pr
+            res["angle"] = ang
+        if "max_principal" in quantities:
+            res["max_principal"] = np.ascontiguousarray(pr[:, 0])
+    return res
 
 
 def _str(v):
