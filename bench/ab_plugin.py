@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """A/B of plugin builds on the scene of bench/dem.py (pair bsem only), interleaved, 1 rank.
 
-For checking a proposed change of the plugin: build it into a directory of its own, then
+For checking a change of the plugin: build each version into a directory of its own, then
 
-    python bench/ab_plugin.py --builds base=/tmp/bench_build new=/tmp/new_build \
+    python bench/ab_plugin.py --builds base=build/bench-base new=build/bench-new \
         --sizes 400 6400 --repeats 3
 
 Each build runs the same input (LAMMPS_PLUGIN_PATH set to its directory; a
@@ -39,7 +39,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "ab_plugin.json"))
     a = ap.parse_args(argv)
-    builds = [b.split("=", 1) for b in a.builds]
+    # absolute: the runs start in the work directory
+    builds = [(name, os.path.abspath(d)) for name, d in (b.split("=", 1) for b in a.builds)]
     words = dem.lmp_cmd()
     wd = dem.workdir()
     tag = time.strftime("%H%M%S")
