@@ -2,7 +2,7 @@
 
 Every writer goes through ``atomic_output`` (a temporary file beside the target, renamed
 onto it): the file it leaves must have mode 0666 less the umask, as ``open(path, "w")``
-gives, not the 0600 of ``tempfile.mkstemp``. Checked for two umasks, for the helper itself,
+gives, not the 0600 of ``tempfile.mkstemp``. Checked for two umasks, for atomic_output itself,
 the shape file, the contact dump and the HDF5 file of a real ``python -m pybsem.stress``
 run.
 """

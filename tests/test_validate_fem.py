@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("skfem")
-pytest.importorskip("triangle")
+pytest.importorskip("skfem", reason="the FEM reference needs the 'fem' extra (scikit-fem)")
+pytest.importorskip("triangle", reason="the FEM reference needs the 'fem' extra (triangle)")
 
 from pybsem.validate import oracles  # noqa: E402
 from pybsem.validate.fem import BrazilianFEM, _boundary_angles  # noqa: E402
