@@ -20,8 +20,6 @@ otherwise. ``inside`` is True when X is strictly inside a core of three or more 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -146,10 +144,3 @@ def closest_features(X, V):
     return dict(y=np.column_stack([yx[r, e], yy[r, e]]), d2=d2[r, e], kind=kind.astype(np.int64),
                 index=index.astype(np.int64), inside=inside, cross=cre)
 
-
-def global_vertices(local, s, theta):
-    """X = s + R(theta) x_local for one particle (local (n, 2))."""
-    c, si = math.cos(theta), math.sin(theta)
-    local = np.asarray(local, dtype=np.float64)
-    return np.column_stack([s[0] + (c * local[:, 0] - si * local[:, 1]),
-                            s[1] + (si * local[:, 0] + c * local[:, 1])])

@@ -109,6 +109,49 @@ def contact_key(i, j, v, kind, f, n_particles, rules):
 
 
 @njit(cache=True)
+def _vertices_on_core(first, second, o1, n1, o2, n2, a1, a2, gv, rules, pq, fk, fi, ci, cf, nc,
+                      err):
+    """One direction of the pair search (contract 2): the vertices X of ``first`` (rows o1..
+    o1 + n1 of gv) against the core of ``second``; a contact where delta = a1 + a2 - |Y - X|
+    > 0, at X + (a1 - delta / 2) u with u = (Y - X) / |Y - X|, normal -u. P -> Q (``pq``)
+    records each vertex's closest feature in fk, fi; Q -> P (rules v1) skips the
+    vertex-vertex pairs that P -> Q found. Returns (ci, cf, nc, ok); not ok: err is set
+    (contract 6: 1 a vertex inside the core, 2 on it, 3 a disk's centre inside a disk)."""
+    for v in range(n1):
+        xx = gv[o1 + v, 0]
+        xy = gv[o1 + v, 1]
+        yx, yy, d2, kind, idx, inside, cr = closest_feature_nb(xx, xy, gv, o2, n2)
+        if pq:
+            fk[v] = kind
+            fi[v] = idx
+        d = math.sqrt(d2)
+        if inside or d == 0.0:
+            err[0] = 1 if inside else 2
+            err[1] = v
+            err[2] = first
+            err[3] = second
+            return ci, cf, nc, False
+        if (not pq and rules == RULES_V1 and kind == KIND_VERTEX and fk[idx] == KIND_VERTEX
+                and fi[idx] == v):
+            continue  # the vertex-vertex pair (idx, v) was counted P -> Q
+        delta = a1 + a2 - d
+        if n1 == 1 and n2 == 1 and delta > min(a1, a2):
+            # contract 6: the centre of the smaller disk (equal: the first's) is inside
+            err[0] = 3
+            err[1] = 0
+            err[2] = second if a2 < a1 else first
+            err[3] = first if a2 < a1 else second
+            return ci, cf, nc, False
+        if delta > 0.0:
+            ux = (yx - xx) / d
+            uy = (yy - xy) / d
+            h = a1 - 0.5 * delta
+            ci, cf, nc = _push(ci, cf, nc, first, second, v, kind, idx, xx + h * ux, xy + h * uy,
+                               -ux, -uy, delta)
+    return ci, cf, nc, True
+
+
+@njit(cache=True)
 def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_pos, w_side,
               bar, rules, ci, cf, err):
     """All contacts at the current state (no forces). Returns (nc, ci, cf)."""
@@ -144,76 +187,19 @@ def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_
                     do_qp = False  # disk-disk once (P->Q); a disk's centre against a polygon
                 elif nj == 1:
                     do_pq = False  # only the disk's centre is tested against the polygon
-            else:
-                if ni == 1 and nj == 1:
-                    pass  # found in both directions, the Q->P one dropped by the rule below
-            # P -> Q: vertices of i against the core of j
+            # rules v1, disk-disk: found in both directions, Q -> P drops it (vertex-vertex)
             for v in range(ni):
                 fk[v] = -1
                 fi[v] = -1
-            if do_pq:
-                for v in range(ni):
-                    xx = gv[oi + v, 0]
-                    xy = gv[oi + v, 1]
-                    yx, yy, d2, kind, idx, inside, cr = closest_feature_nb(xx, xy, gv, oj, nj)
-                    fk[v] = kind
-                    fi[v] = idx
-                    if inside:
-                        err[0] = 1
-                        err[1] = v
-                        err[2] = i
-                        err[3] = j
-                        return nc, ci, cf
-                    d = math.sqrt(d2)
-                    if d == 0.0:
-                        err[0] = 2
-                        err[1] = v
-                        err[2] = i
-                        err[3] = j
-                        return nc, ci, cf
-                    delta = ai + aj - d
-                    if ni == 1 and nj == 1 and delta > min(ai, aj):
-                        # contract 6: the centre of the smaller disk (equal: P's) is inside
-                        err[0] = 3
-                        err[1] = 0
-                        err[2] = j if aj < ai else i
-                        err[3] = i if aj < ai else j
-                        return nc, ci, cf
-                    if delta > 0.0:
-                        ux = (yx - xx) / d
-                        uy = (yy - xy) / d
-                        h = ai - 0.5 * delta
-                        ci, cf, nc = _push(ci, cf, nc, i, j, v, kind, idx, xx + h * ux, xy + h * uy,
-                                           -ux, -uy, delta)
-            # Q -> P: vertices of j against the core of i
-            if do_qp:
-                for w in range(nj):
-                    xx = gv[oj + w, 0]
-                    xy = gv[oj + w, 1]
-                    yx, yy, d2, kind, idx, inside, cr = closest_feature_nb(xx, xy, gv, oi, ni)
-                    if inside:
-                        err[0] = 1
-                        err[1] = w
-                        err[2] = j
-                        err[3] = i
-                        return nc, ci, cf
-                    d = math.sqrt(d2)
-                    if d == 0.0:
-                        err[0] = 2
-                        err[1] = w
-                        err[2] = j
-                        err[3] = i
-                        return nc, ci, cf
-                    if (rules == RULES_V1 and kind == KIND_VERTEX and fk[idx] == KIND_VERTEX
-                            and fi[idx] == w):
-                        continue  # the vertex-vertex pair (idx, w) was counted P -> Q
-                    delta = ai + aj - d
-                    if delta > 0.0:
-                        ux = (yx - xx) / d
-                        uy = (yy - xy) / d
-                        h = aj - 0.5 * delta
-                        ci, cf, nc = _push(ci, cf, nc, j, i, w, kind, idx, xx + h * ux, xy + h * uy,
-                                           -ux, -uy, delta)
+            ok = True
+            if do_pq:  # P -> Q: vertices of i against the core of j
+                ci, cf, nc, ok = _vertices_on_core(i, j, oi, ni, oj, nj, ai, aj, gv, rules, True,
+                                                   fk, fi, ci, cf, nc, err)
+            if ok and do_qp:  # Q -> P: vertices of j against the core of i
+                ci, cf, nc, ok = _vertices_on_core(j, i, oj, nj, oi, ni, aj, ai, gv, rules, False,
+                                                   fk, fi, ci, cf, nc, err)
+            if not ok:
+                return nc, ci, cf
     # walls and the bar: every vertex (a disk's centre) against each line
     nw = w_id.shape[0]
     for a in range(n):
