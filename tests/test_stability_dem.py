@@ -1,8 +1,10 @@
-"""The DEM half of the stability matrix (pybsem/validate/stability_dem.py, docs/stability.md
-"## DEM"): every case at a small size, on the plugin (BSEM_PLUGIN or the installed one) and
-on the reference DEM, asserting the measured numbers the section reports."""
+"""The DEM half of the stability matrix (pybsem/validate/stability_dem.py and
+pybsem/validate/dem_matrix/, docs/stability.md "## DEM"): every case at a small size, on the
+plugin (BSEM_PLUGIN or the installed one) and on the reference DEM, asserting the measured
+numbers the section reports."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -186,8 +188,14 @@ def test_command_writes_the_section_and_figure(tmp_path):
         S.run(out=str(tmp_path), cases=["nope"])
 
 
-@pytest.mark.parametrize("mode, expected", [("hang", "timeout after 2 s (a hang)"),
-                                            ("crash", "the process died (exit code 3: a crash)")])
-def test_isolation_records_hangs_and_crashes(mode, expected):
-    r = S.run_isolated("_selftest", {"mode": mode}, timeout=2)
+@pytest.mark.parametrize("mode, timeout, expected", [
+    ("hang", 2, "timeout after 2 s (a hang)"),
+    # a crash is seen when the process dies, long before the timeout (which only has to
+    # cover the child's start-up on a loaded machine)
+    ("crash", 120, "the process died (exit code 3: a crash)")])
+def test_isolation_records_hangs_and_crashes(mode, timeout, expected):
+    t = time.time()
+    r = S.run_isolated("_selftest", {"mode": mode}, timeout=timeout)
     assert r["failed"].startswith(expected), r
+    if mode == "crash":
+        assert time.time() - t < timeout / 2
