@@ -62,3 +62,43 @@ def test_uniaxial_octagons_same_packing_on_two_ranks(lmp, tmp_path):
     fa = np.c_[a.contacts["fx"], a.contacts["fy"]]
     fb = np.c_[b.contacts["fx"], b.contacts["fy"]]
     assert np.abs(fa - fb).max() <= 1e-5 * np.abs(fa).max()
+
+
+def test_uniaxial_parameters_are_overridden_with_var(lmp, tmp_path):
+    """Every parameter is an index-style variable: `-var dt 5e-6 -var kn 3e8` is used, not
+    refused ("Cannot redefine variable"). Read back from LAMMPS' own report of the time step,
+    the thermo time column and the dump's TIMESTEP line and MATERIAL section."""
+    out = tmp_path / "out"
+    r = lmp.run(f"include {REPO / 'inputs' / 'uniaxial.in'}\n", tmp_path,
+                variables={"out": out, "shapes": REPO / "inputs" / "shapes.txt", "dt": "5e-6",
+                           "kn": "3e8", "mu": "0.4", "nthermo": "1000"}, timeout=600).check()
+    assert "Time step     : 5e-06" in r.output
+    d = read_dump(out / "uniaxial_octagon.dump")
+    assert d.quasistatic["flag"] == 1 and d.timestep > 0
+    assert d.time == pytest.approx(d.timestep * 5e-6, rel=1e-12)
+    assert d.material["kn"] == 3e8 and d.material["mu"] == 0.4 and d.material["kt"] == 1.2e7
+    # the thermo lines (step, time, ...) every 1000 steps: time = step * dt
+    rows = [ln.split() for ln in r.output.splitlines()
+            if ln.split()[:1] and ln.split()[0].isdigit() and len(ln.split()) == 14]
+    assert [int(x[0]) for x in rows[:3]] == [0, 1000, 2000]
+    for x in rows:
+        assert float(x[1]) == pytest.approx(int(x[0]) * 5e-6, rel=1e-5)
+
+
+def test_uniaxial_bigger_scene(lmp, tmp_path):
+    """-var nlayer 6 -var nx 20: 120 particles in six hex layers reach the quasi-static
+    criteria; the dump holds every particle, the bar carries Fy."""
+    out = tmp_path / "out"
+    r = lmp.run(f"include {REPO / 'inputs' / 'uniaxial.in'}\n", tmp_path,
+                variables={"out": out, "shapes": REPO / "inputs" / "shapes.txt", "nlayer": 6,
+                           "nx": 20}, timeout=900).check()
+    assert "(120 particles," in r.output
+    d = read_dump(out / "uniaxial_octagon.dump")
+    assert d.quasistatic["flag"] == 1
+    assert sorted(d.particles["id"]) == list(range(1, 121))
+    # six layers: the particles started on six rows (y = s/2 + row * s sqrt(3)/2)
+    s = 2 * 0.021 + 0.001
+    assert d.walls[-5][0] == "bar" and d.walls[-5][1] < s + 5 * s * np.sqrt(3) / 2
+    C = d.contacts
+    assert C["fy"][C["partner"] == -5].sum() == pytest.approx(-2e5, rel=1e-5)
+    assert C["fy"][C["partner"] == -3].sum() == pytest.approx(2e5, rel=0.01)
