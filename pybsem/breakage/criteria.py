@@ -1,0 +1,150 @@
+"""Breakage criteria: the characteristic stress of a particle (docs/breakage.md section 2).
+
+Every criterion gives the Brazilian tensile stress 2F/(pi d t) for a disk of diameter d
+between two opposite point forces F, so one strength means the same under all four.
+
+Public API::
+
+    CRITERIA = ("bem", "average", "octahedral", "max-force")
+    love_weber(forces, at, area, thickness) -> (3,) sigma_xx, sigma_yy, sigma_xy   (eq. 4)
+    characteristic_stress(criterion, forces, at, area, thickness, sigma=None, points=None)
+        -> Criterion(value, point, normal)
+    tensile_bound(forces, at, normals, area, thickness, delta, disk, c_poly) -> float  (eqs. 6, 7)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..frames import principal_stresses
+
+__all__ = ["CRITERIA", "Criterion", "check_criterion", "love_weber", "characteristic_stress",
+           "tensile_bound", "C_POLY"]
+
+CRITERIA = ("bem", "average", "octahedral", "max-force")
+
+#: empirical factor of the polygon screening bound (breakage.md eq. 7, section 7)
+C_POLY = 8.0
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """A criterion's verdict: ``value`` sigma_c (Pa), the crack ``point`` (2,) and the crack
+    ``normal`` e_1 (2,, unit), in the frame of the input."""
+
+    value: float
+    point: np.ndarray
+    normal: np.ndarray
+
+
+def check_criterion(name: str) -> str:
+    if name not in CRITERIA:
+        raise ValueError(f"unknown breakage criterion {name!r} (use one of: {', '.join(CRITERIA)})")
+    return name
+
+
+def _contacts(forces, at):
+    f = np.asarray(forces, dtype=float).reshape(-1, 2)
+    x = np.asarray(at, dtype=float).reshape(-1, 2)
+    if f.shape != x.shape:
+        raise ValueError(f"forces {f.shape} and contact points {x.shape} differ in shape")
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(x))):
+        raise ValueError("contact forces and points must be finite")
+    return f, x
+
+
+def _positive(name, value):
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+def love_weber(forces, at, area, thickness=1.0) -> np.ndarray:
+    """Particle-average stress sigma_ij = 1/(A t) sum_c x_i^c f_j^c, symmetrised (eq. 4).
+
+    ``forces`` (k, 2) act ON the particle at ``at`` (k, 2), relative to its centroid.
+    Returns (sigma_xx, sigma_yy, sigma_xy), Pa.
+    """
+    f, x = _contacts(forces, at)
+    v = _positive("area", area) * _positive("thickness", thickness)
+    s = x.T @ f / v                                  # s[i, j] = sum x_i f_j / V
+    return np.array([s[0, 0], s[1, 1], 0.5 * (s[0, 1] + s[1, 0])])
+
+
+def _eig(sigma3):
+    p = principal_stresses(np.asarray(sigma3, dtype=float).reshape(1, 3))[0]
+    s1, s2, ang = float(p[0]), float(p[1]), float(p[2])
+    return s1, s2, np.array([math.cos(ang), math.sin(ang)])
+
+
+def characteristic_stress(criterion, forces, at, area, thickness=1.0, sigma=None,
+                          points=None) -> Criterion:
+    """sigma_c of a particle under ``criterion`` (breakage.md section 2) and its crack.
+
+    ``forces``/``at`` as in :func:`love_weber`. ``bem`` needs ``sigma`` (m, 3) at the
+    trusted ``points`` (m, 2) (same frame); the critical point is the point of largest
+    sigma_1 and the crack normal the sigma_1 direction there. The other criteria crack
+    through the centroid (the origin): ``average``/``octahedral`` normal to the average
+    tensor's sigma_1, ``max-force`` along the largest force.
+    """
+    check_criterion(criterion)
+    f, x = _contacts(forces, at)
+    area = _positive("area", area)
+    t = _positive("thickness", thickness)
+    origin = np.zeros(2)
+    if criterion == "bem":
+        if sigma is None or points is None:
+            raise ValueError("criterion 'bem' needs the stress field: sigma= and points=")
+        s = np.asarray(sigma, dtype=float).reshape(-1, 3)
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if s.shape[0] != p.shape[0] or s.shape[0] == 0:
+            raise ValueError(f"sigma {s.shape} and points {p.shape}: need one tensor per point")
+        pr = principal_stresses(s)
+        ok = np.isfinite(pr[:, 0])
+        if not ok.any():
+            raise ValueError("criterion 'bem': no finite stress value")
+        k = int(np.flatnonzero(ok)[np.argmax(pr[ok, 0])])
+        return Criterion(float(pr[k, 0]), p[k].copy(),
+                         np.array([math.cos(pr[k, 2]), math.sin(pr[k, 2])]))
+    if criterion == "max-force":
+        if f.shape[0] == 0:
+            return Criterion(0.0, origin, np.array([1.0, 0.0]))
+        mag = np.hypot(f[:, 0], f[:, 1])
+        k = int(np.argmax(mag))
+        d = math.sqrt(4.0 * area / math.pi)
+        u = f[k] / mag[k] if mag[k] > 0 else np.array([0.0, 1.0])
+        return Criterion(2.0 * float(mag[k]) / (math.pi * d * t), origin, np.array([-u[1], u[0]]))
+    s1, s2, e1 = _eig(love_weber(f, x, area, t))
+    if criterion == "average":
+        return Criterion(-0.5 * s2, origin, e1)
+    tau_oct = math.sqrt((s1 - s2) ** 2 + s2 * s2 + s1 * s1) / 3.0       # s3 = 0
+    return Criterion(3.0 * tau_oct / (2.0 * math.sqrt(2.0)), origin, e1)
+
+
+def tensile_bound(forces, at, normals, area, thickness=1.0, delta=None, disk=False,
+                  c_poly=C_POLY) -> float:
+    """Upper bound of sigma_1 over the trusted region (breakage.md eqs. 6 and 7).
+
+    B = c [(1/(pi d t)) sum_c N_c + (1/(pi delta t)) sum_c |T_c|], with N_c = max(0, -f.n)
+    and T_c = f x n the parts of each force across and along the outward normal ``normals``
+    (k, 2) at the contact; d = sqrt(4A/pi). ``disk=True``: c = 1, proved for a disk of
+    diameter d (eq. 6); else c = ``c_poly`` (empirical, eq. 7). ``delta`` (m): the distance
+    of the evaluated points from the loaded boundary (the sphero-radius for a polygon).
+    """
+    f, _ = _contacts(forces, at)
+    n = np.asarray(normals, dtype=float).reshape(-1, 2)
+    if n.shape != f.shape:
+        raise ValueError(f"normals {n.shape} and forces {f.shape} differ in shape")
+    t = _positive("thickness", thickness)
+    d = math.sqrt(4.0 * _positive("area", area) / math.pi)
+    delta = _positive("delta", delta)
+    n = n / np.hypot(n[:, 0], n[:, 1])[:, None]
+    fn = f[:, 0] * n[:, 0] + f[:, 1] * n[:, 1]
+    ft = f[:, 0] * n[:, 1] - f[:, 1] * n[:, 0]
+    c = 1.0 if disk else float(c_poly)
+    return c * (float(np.sum(np.maximum(0.0, -fn))) / (math.pi * d * t)
+                + float(np.sum(np.abs(ft))) / (math.pi * delta * t))

@@ -1,0 +1,181 @@
+"""Breakage criteria (docs/breakage.md 2, 3): hand computations (a Brazilian disk), the BEM
+criterion, the screening bounds against the BEM, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+import pybsem
+from pybsem.breakage.criteria import (C_POLY, CRITERIA, characteristic_stress, love_weber,
+                                      tensile_bound)
+from pybsem.breakage.splitter import split_shape
+from pybsem.shapes import ellipse_polygon, paper_shapes
+
+R, F, T = 0.02, 1500.0, 0.1
+BRAZIL = 2 * F / (math.pi * 2 * R * T)
+
+
+def brazil(angle):
+    """Two opposite point forces F on a disk of radius R, along direction ``angle``."""
+    u = np.array([math.cos(angle), math.sin(angle)])
+    return np.array([-F * u, F * u]), np.array([R * u, -R * u])
+
+
+@pytest.mark.parametrize("angle", [math.pi / 2, 0.3, -1.1])
+def test_brazilian_disk_by_hand(angle):
+    f, x = brazil(angle)
+    area = math.pi * R * R
+    s = love_weber(f, x, area, T)
+    # sigma_ij = (1/(A t)) sum x_i f_j = -(2 F R / (pi R^2 t)) u_i u_j: -4F/(pi d t) along u
+    u = np.array([math.cos(angle), math.sin(angle)])
+    ref = -4 * F / (math.pi * 2 * R * T) * np.array([u[0] ** 2, u[1] ** 2, u[0] * u[1]])
+    assert np.allclose(s, ref, rtol=0, atol=1e-12 * BRAZIL)
+    for crit in ("average", "octahedral", "max-force"):
+        c = characteristic_stress(crit, f, x, area, T)
+        assert c.value == pytest.approx(BRAZIL, rel=1e-13), crit
+        # the crack runs along the loading diameter: its normal is perpendicular to u
+        assert abs(c.normal @ u) < 1e-12 and np.allclose(c.point, 0.0)
+
+
+def test_love_weber_asymmetric_contacts_by_hand():
+    # three forces in equilibrium (sum f = 0, sum x x f = 0) on a particle of area 2e-3
+    x = np.array([[0.01, 0.0], [-0.005, 0.008], [-0.005, -0.008]])
+    f = np.array([[-100.0, 0.0], [50.0, -80.0], [50.0, 80.0]])
+    s = love_weber(f, x, 2e-3, 1.0)
+    sxx = (0.01 * -100 + -0.005 * 50 + -0.005 * 50) / 2e-3
+    syy = (0.0 + 0.008 * -80 + -0.008 * 80) / 2e-3
+    sxy = 0.5 * ((0.0 + -0.005 * -80 + -0.005 * 80) + (0.0 + 0.008 * 50 - 0.008 * 50)) / 2e-3
+    assert np.allclose(s, [sxx, syy, sxy], rtol=1e-14)
+    # octahedral by hand from the principal values (s3 = 0)
+    c = characteristic_stress("octahedral", f, x, 2e-3, 1.0)
+    s1, s2 = max(sxx, syy), min(sxx, syy)              # sxy = 0 here
+    tau = math.sqrt((s1 - s2) ** 2 + s1 ** 2 + s2 ** 2) / 3
+    assert c.value == pytest.approx(3 * tau / (2 * math.sqrt(2)), rel=1e-14)
+    assert characteristic_stress("average", f, x, 2e-3).value == pytest.approx(-s2 / 2, rel=1e-14)
+    mf = characteristic_stress("max-force", f, x, 2e-3)
+    assert mf.value == pytest.approx(2 * 100.0 / (math.pi * math.sqrt(8e-3 / math.pi)),
+                                     rel=1e-14)
+
+
+@pytest.fixture(scope="module")
+def disk_solver():
+    sol = pybsem.StressSolver(pybsem.Disk(R), thickness=T, warn_imbalance=None)
+    g = np.stack(np.meshgrid(*(np.linspace(-R, R, 41),) * 2), -1).reshape(-1, 2)
+    return sol, g[sol.trusted(g)]
+
+
+def test_bem_criterion_brazilian_disk(disk_solver):
+    sol, g = disk_solver
+    f, x = brazil(math.pi / 2)
+    sig = sol.stress(g, forces=f, at=x, roles="disk")
+    c = characteristic_stress("bem", f, x, math.pi * R * R, T, sigma=sig, points=g)
+    assert c.value == pytest.approx(BRAZIL, rel=0.01)        # BEM error on this grid: 0.06 %
+    assert abs(c.point[0]) < 1e-12                           # on the loaded diameter
+    assert abs(c.normal[1]) < 1e-6                           # sigma_1 along x: crack along y
+    # the disk bound (eq. 6) is the Brazilian value itself for frictionless loads
+    nrm = x / R
+    b = tensile_bound(f, x, nrm, math.pi * R * R, T, delta=0.5 * sol.element_length, disk=True)
+    assert b == pytest.approx(BRAZIL, rel=1e-14) and b >= c.value * (1 - 0.01)
+
+
+def equilibrated_contacts(shape, rng, mu=0.5, kmax=6):
+    """Random compressive frictional contacts (flat edges and vertex arcs), in equilibrium."""
+    v, a, n = shape.vertices, shape.sphero_radius, shape.n_vertices
+    for _ in range(500):
+        k = int(rng.integers(2, kmax + 1))
+        pts, nor, roles = [], [], []
+        for _ in range(k):
+            if n == 1:
+                ang = rng.uniform(0, 2 * math.pi)
+                no = np.array([math.cos(ang), math.sin(ang)])
+                pts.append(a * no), nor.append(no), roles.append("disk")
+            elif rng.random() < 0.6:
+                e = int(rng.integers(n))
+                d = v[(e + 1) % n] - v[e]
+                no = np.array([d[1], -d[0]]) / math.hypot(*d)
+                pts.append(v[e] + rng.uniform(0.05, 0.95) * d + a * no)
+                nor.append(no), roles.append("passive")
+            else:
+                j = int(rng.integers(n))
+                dp, dn = v[j] - v[j - 1], v[(j + 1) % n] - v[j]
+                a0, a1 = math.atan2(-dp[0], dp[1]), math.atan2(-dn[0], dn[1])
+                a1 += 2 * math.pi * (a1 < a0)
+                ang = rng.uniform(a0, a1)
+                no = np.array([math.cos(ang), math.sin(ang)])
+                pts.append(v[j] + a * no), nor.append(no), roles.append(("active", j))
+        x, nor = np.array(pts), np.array(nor)
+        N = rng.exponential(1000.0, k)
+        tang = np.column_stack([nor[:, 1], -nor[:, 0]])
+        f = -N[:, None] * nor + (rng.uniform(-mu, mu, k) * N)[:, None] * tang
+        E = np.zeros((3, 2 * k))
+        E[0, 0::2] = 1
+        E[1, 1::2] = 1
+        E[2, 0::2], E[2, 1::2] = -x[:, 1], x[:, 0]
+        fv = f.reshape(-1)
+        f = (fv - E.T @ np.linalg.solve(E @ E.T, E @ fv)).reshape(-1, 2)
+        fn, ft = -(f * nor).sum(1), (f * tang).sum(1)
+        if np.all(fn > 0) and np.all(np.abs(ft) <= mu * fn):
+            return f, x, nor, roles
+    raise AssertionError("no admissible contact set drawn")
+
+
+def worst_ratio(shape, n_cases, seed, disk=False):
+    if disk:
+        sol = pybsem.StressSolver(pybsem.Disk(shape.sphero_radius), thickness=T,
+                                  warn_imbalance=None)
+    else:
+        sol = pybsem.StressSolver(pybsem.Spheropolygon(shape.vertices, shape.sphero_radius),
+                                  thickness=T, warn_imbalance=None)
+    rb = shape.bounding_radius
+    g = np.stack(np.meshgrid(*(np.linspace(-rb, rb, 45),) * 2), -1).reshape(-1, 2)
+    if not disk:     # the core boundary too, where the near-contact stress is largest
+        v = shape.vertices
+        g = np.vstack([g, ((v + np.linspace(0, 1, 15, endpoint=False)[:, None, None]
+                            * (np.roll(v, -1, 0) - v)) * (1 - 1e-9)).reshape(-1, 2)])
+    g = g[sol.trusted(g)]
+    delta = 0.5 * sol.element_length if disk else shape.sphero_radius
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(n_cases):
+        f, x, nor, roles = equilibrated_contacts(shape, rng)
+        sig = sol.stress(g, forces=f, at=x, roles=roles)
+        c = characteristic_stress("bem", f, x, shape.area, T, sigma=sig, points=g)
+        worst = max(worst, c.value / tensile_bound(f, x, nor, shape.area, T, delta=delta,
+                                                   disk=disk))
+    return worst
+
+
+def test_disk_screening_bound_holds():
+    # proved (eq. 6); the BEM (300 elements, distributed disk loads) stays below it
+    assert worst_ratio(paper_shapes()[0], 60, 1, disk=True) <= 1.0
+
+
+P = paper_shapes()
+
+
+@pytest.mark.parametrize("shape", [
+    P[3], ellipse_polygon(3.0, 1.2566e-3, 16, 1e-3),
+    split_shape(P[0], [0, 0], [1, 0]).plus.shape.renamed("half_disk"),
+    split_shape(P[3], [0.008, 0.008], [1, 1]).plus.shape.renamed("corner_octagon"),
+], ids=lambda s: s.name)
+def test_polygon_screening_bound_holds(shape):
+    # empirical factor C_POLY (eq. 7): measured worst ratios with C = 1 in breakage.md 7
+    # (up to 5.7 over 300 cases per shape); here a fresh draw of 60 cases per shape
+    assert C_POLY == 8.0
+    assert worst_ratio(shape, 60, 2024) <= 1.0
+
+
+def test_bad_criterion_input():
+    f, x = brazil(0.0)
+    with pytest.raises(ValueError, match="unknown breakage criterion 'vonmises'.*bem, average"):
+        characteristic_stress("vonmises", f, x, 1e-3)
+    with pytest.raises(ValueError, match="'bem' needs the stress field"):
+        characteristic_stress("bem", f, x, 1e-3)
+    with pytest.raises(ValueError, match="area must be a finite number > 0"):
+        characteristic_stress("average", f, x, 0.0)
+    with pytest.raises(ValueError, match="thickness must be a finite number > 0"):
+        love_weber(f, x, 1e-3, -1.0)
+    with pytest.raises(ValueError, match="differ in shape"):
+        love_weber(f, x[:1], 1e-3)
+    assert CRITERIA == ("bem", "average", "octahedral", "max-force")
