@@ -5,8 +5,10 @@ contact forces; a boundary element method turns them into the sub-particle stres
 
 The top-level names are loaded on first use, so ``import pybsem`` stays light:
 
-- :class:`Spheropolygon`, :class:`Disk` (``pybsem.geometry``): shapes and BEM boundaries;
-- :class:`StressSolver` (``pybsem.solver``), :func:`principal_stresses` (``pybsem.frames``).
+- :class:`Spheropolygon`, :class:`Disk` (``pybsem.bem.boundary``): BEM shapes and their
+  boundaries;
+- :class:`StressSolver` (``pybsem.bem.solver``), :func:`principal_stresses`
+  (``pybsem.frames``).
 """
 
 __version__ = "0.1.0"
@@ -14,9 +16,9 @@ __version__ = "0.1.0"
 __all__ = ["Spheropolygon", "Disk", "StressSolver", "principal_stresses", "__version__"]
 
 _LAZY = {
-    "Spheropolygon": "geometry",
-    "Disk": "geometry",
-    "StressSolver": "solver",
+    "Spheropolygon": "bem.boundary",
+    "Disk": "bem.boundary",
+    "StressSolver": "bem.solver",
     "principal_stresses": "frames",
 }
 

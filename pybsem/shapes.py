@@ -48,6 +48,7 @@ __all__ = [
     "ellipse_polygon",
     "paper_shapes",
     "spheropolygon_properties",
+    "signed_area",
     "NAME_RE",
     "PAPER_AREA",
     "PAPER_SPHERO_RADIUS",
@@ -88,7 +89,8 @@ class ShapeFileError(ShapeError):
 # --------------------------------------------------------------------------------------
 
 
-def _signed_area(v: np.ndarray) -> float:
+def signed_area(v: np.ndarray) -> float:
+    """Signed area of a polygon (n, 2), m^2: positive when counter-clockwise."""
     x, y = v[:, 0], v[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
@@ -116,7 +118,7 @@ def check_core(vertices, sphero_radius) -> None:
         if float(np.hypot(*(v[1] - v[0]))) <= 0.0:
             raise ShapeError("degenerate two-vertex shape: the vertices coincide")
     elif n >= 3:
-        area = _signed_area(v)
+        area = signed_area(v)
         if area < 0.0:
             raise ShapeError(
                 f"core polygon is clockwise (signed area {area:.6g}): list the vertices "

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from pybsem import coupling
-from pybsem.geometry import Disk, Spheropolygon
+from pybsem.bem import coupling
+from pybsem.bem.boundary import Disk, Spheropolygon
 
 
 def _hexagon(a=1e-3):
@@ -157,16 +157,3 @@ def test_role_formats_are_equivalent():
         coupling.contact_tractions(b, f, p, "disk")
     with pytest.raises(ValueError, match="out of range"):
         coupling.contact_tractions(b, f, p, [("active", 9), "passive"])
-
-
-def test_to_local():
-    rng = np.random.default_rng(0)
-    s = np.array([0.3, -0.1])
-    th = 0.7
-    xl = rng.normal(size=(5, 2))
-    fl = rng.normal(size=(5, 2))
-    R = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
-    X = s + xl @ R.T
-    F = fl @ R.T
-    a, b = coupling.to_local(X, F, s, th)
-    assert np.allclose(a, xl) and np.allclose(b, fl)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from pybsem.geometry import Disk, Spheropolygon, make_shape
+from pybsem.bem import Disk, Spheropolygon, boundary_of
+from pybsem.shapes import Shape, disk, make_shape
 
 
 def _random_shape(seed, a=1.5e-3):
@@ -74,8 +75,18 @@ def test_disk_nodes():
         Disk(0.1, 2)
 
 
-def test_make_shape():
-    assert isinstance(make_shape([[0.0, 0.0]], 0.02), Disk)
-    assert isinstance(make_shape([[0, 0], [0.01, 0], [0, 0.01]], 1e-3), Spheropolygon)
+def test_boundary_of():
+    d = boundary_of(disk(0.02), disk_elements=64)
+    assert isinstance(d, Disk) and d.radius == 0.02 and d.n_elements == 64
+    tri = make_shape("tri", [[0, 0], [0.01, 0], [0, 0.01]], 1e-3)
+    sp = boundary_of(tri)
+    assert isinstance(sp, Spheropolygon) and np.array_equal(sp.vertices, tri.vertices)
+    assert sp.sphero_radius == tri.sphero_radius
+    # one area and centroid for both: the shape template's
+    assert sp.area == tri.area and np.array_equal(sp.centroid, tri.centroid)
     with pytest.raises(ValueError, match="origin"):
-        make_shape([[0.001, 0.0]], 0.02)
+        boundary_of(Shape("off", [[0.001, 0.0]], 0.02))
+    with pytest.raises(ValueError, match="rounded segments"):
+        boundary_of(make_shape("seg", [[-0.01, 0.0], [0.01, 0.0]], 1e-3))
+    with pytest.raises(TypeError):
+        boundary_of(sp)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import pybsem
-from pybsem import coupling, solver as solver_mod
-from pybsem.solver import AccuracyWarning, OutsideWarning, dense_memory
+from pybsem.bem import coupling, solver as solver_mod
+from pybsem.bem.solver import AccuracyWarning, OutsideWarning, dense_memory
 
 SIGMA0 = np.array([1.0e6, -0.5e6, 0.3e6])
 

@@ -9,7 +9,7 @@ from scipy import integrate
 
 from pybsem.bem import assembly, kernels
 from pybsem.bem.regularise import rigid_modes
-from pybsem.geometry import Disk, Spheropolygon
+from pybsem.bem.boundary import Disk, Spheropolygon
 
 NU, G = 0.23, 3.0e9
 

@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 import pybsem
-from pybsem import coupling
-from pybsem.bem import regularise
-from pybsem.solver import principal_stresses, rotate_stress
+from pybsem.bem import coupling, regularise
+from pybsem.frames import principal_stresses, rotate_stress
 
 
 def regular(n, r=0.02, rot=0.0):
@@ -308,6 +307,6 @@ def test_lazy_top_level_import():
     import subprocess
     import sys
     code = ("import sys, pybsem; assert pybsem.__version__ == '0.1.0'; "
-            "assert 'numba' not in sys.modules and 'pybsem.solver' not in sys.modules; "
+            "assert 'numba' not in sys.modules and 'pybsem.bem.solver' not in sys.modules; "
             "pybsem.Disk; assert 'numba' not in sys.modules; pybsem.StressSolver")
     subprocess.run([sys.executable, "-c", code], check=True)

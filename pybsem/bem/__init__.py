@@ -1,2 +1,17 @@
-"""The BEM core: Kelvin kernels (:mod:`.kernels`), matrix assembly (:mod:`.assembly`) and
-the pure-traction regularisation (:mod:`.regularise`). See ``docs/bem.md``."""
+"""The boundary element method: a particle's sub-particle stress from its contact forces.
+
+- :mod:`.boundary`: the BEM shapes (:class:`Spheropolygon`, the dilated polygon; :class:`Disk`)
+  and their elements (:class:`Boundary`); :func:`boundary_of` turns a shape template
+  (:class:`pybsem.shapes.Shape`) into one;
+- :mod:`.kernels` (Kelvin kernels), :mod:`.assembly` (matrices), :mod:`.regularise`
+  (pure-traction regularisation);
+- :mod:`.coupling`: contact forces to element tractions;
+- :mod:`.solver`: :class:`~pybsem.bem.solver.StressSolver`, with :mod:`.imbalance` and
+  :mod:`.memory`.
+
+See ``docs/bem.md``.
+"""
+
+from .boundary import Boundary, Disk, Spheropolygon, boundary_of
+
+__all__ = ["Boundary", "Disk", "Spheropolygon", "boundary_of"]

@@ -141,7 +141,7 @@ def assemble(boundary, nu, G, scheme="quadratic", backend="numba"):
 
     Parameters
     ----------
-    boundary : pybsem.geometry.Boundary
+    boundary : pybsem.bem.boundary.Boundary
     nu : float
         Poisson's ratio in the plane-strain kernels (see :func:`effective_poisson`).
     G : float
@@ -224,7 +224,7 @@ def interior_operators(boundary, points, nu, G, scheme="quadratic", backend="num
 
     Parameters
     ----------
-    boundary : pybsem.geometry.Boundary
+    boundary : pybsem.bem.boundary.Boundary
     points : (m, 2) ndarray
         Interior points, m (not on the boundary).
     nu, G, scheme, backend

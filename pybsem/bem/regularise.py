@@ -166,7 +166,7 @@ class RegularisedSolver:
         n2 = A.shape[0]
         scale = float(max(A.max(), -A.min()))           # max |A| without a temporary
         # the matrices are built in Fortran order and factorised in place: no copy of
-        # their size at the solver's memory peak (pybsem.solver.dense_memory)
+        # their size at the solver's memory peak (pybsem.bem.memory.dense_memory)
         if method == "bordered":
             M = np.zeros((n2 + 3, n2 + 3), order="F")
             M[:n2, :n2] = A

@@ -1,8 +1,8 @@
 """Contact forces to boundary element tractions (paper sections 2.3.1-2.3.2).
 
 Every force given here is the force acting **on** the particle, in its local frame (use
-:func:`to_local` for dump rows, which are in the global frame). The rules, exactly the
-paper's:
+:func:`pybsem.frames.to_local` for dump rows, which are in the global frame). The rules,
+exactly the paper's:
 
 - ``"passive"`` (an edge ``e`` of this particle is pierced): the force goes entirely to the
   closest element of dilated edge ``e``: the element whose span contains the orthogonal
@@ -41,11 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import to_local  # noqa: F401  (re-exported)
-from .geometry import Boundary, Disk, _as_points
+from .boundary import Boundary, Disk, Spheropolygon, _as_points
 
-__all__ = ["ElementLoads", "parse_roles", "assign_contacts", "contact_tractions",
-           "to_local", "PASSIVE", "ACTIVE", "DISK"]
+__all__ = ["ElementLoads", "parse_roles", "assign_contacts", "contact_tractions", "PASSIVE",
+           "ACTIVE", "DISK"]
 
 PASSIVE, ACTIVE, DISK = 0, 1, 2
 _NAMES = {"passive": PASSIVE, "active": ACTIVE, "disk": DISK}
@@ -205,14 +204,15 @@ def _disk_elements(boundary, p, tol):
     return k1, k2
 
 
-def _boundary_of(target):
+def _elements_of(target):
+    """The :class:`Boundary` of a Boundary, a shape (its default boundary) or a solver."""
     if isinstance(target, Boundary):
         return target
-    b = getattr(target, "boundary", None)
+    if isinstance(target, (Spheropolygon, Disk)):
+        return target.boundary()
+    b = getattr(target, "boundary", None)      # a StressSolver
     if isinstance(b, Boundary):
         return b
-    if hasattr(target, "boundary") and callable(target.boundary):
-        return target.boundary()
     raise TypeError("target must be a StressSolver, a Boundary or a shape")
 
 
@@ -239,7 +239,7 @@ def assign_contacts(target, forces, at, roles, vertices=None, edges=None, node_t
     -------
     ElementLoads
     """
-    b = _boundary_of(target)
+    b = _elements_of(target)
     f = _as_points(forces, "forces")
     p = _as_points(at, "at")
     if f.shape != p.shape:
@@ -321,13 +321,13 @@ def contact_tractions(target, forces, at, roles, vertices=None, edges=None,
 
     Parameters are those of :func:`assign_contacts`; ``thickness`` (m) is the particle's
     out-of-plane thickness (forces in N over a thickness give tractions in Pa). For a
-    :class:`~pybsem.solver.StressSolver` target its own ``thickness`` is the default.
+    :class:`~pybsem.bem.solver.StressSolver` target its own ``thickness`` is the default.
 
     Returns
     -------
     (N, 2) ndarray
         ``sum(t * l) * thickness`` over the elements equals ``sum(forces)``.
     """
-    b = _boundary_of(target)
+    b = _elements_of(target)
     loads = assign_contacts(b, forces, at, roles, vertices, edges, node_tol)
     return loads.dense(b, thickness)
