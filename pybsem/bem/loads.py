@@ -1,0 +1,389 @@
+"""Contact loads with exact point forces or Hertz patches (singularity subtraction).
+
+The stress of a particle loaded by contact forces ``F_c`` at boundary points ``O_c`` is
+written as (``contact-loads.md`` section 1)
+
+    sigma = sum_c sigma_c  +  sigma_R
+
+``sigma_c`` the particular field of contact ``c`` on the half-plane tangent to the
+boundary at ``O_c`` (:mod:`pybsem.bem.halfplane`: Flamant-Cerruti for a point force, the
+McEwen strip fields for a Hertz/Mindlin patch), ``sigma_R`` the BEM solution of the
+*remainder*: the traction ``t_R = t_contact - sum_c sigma_c . n`` on the whole boundary.
+``t_R`` vanishes on the loaded element's line (the half-plane's own boundary) and is
+smooth elsewhere; it enters the BEM as its exact mean over every element (constant
+traction per element, the traction representation of every scheme), so it carries the
+exact resultant of every element.
+
+Boundary. For these models the BEM boundary follows the true spheropolygon (the Minkowski
+sum of the core and a disk of radius ``a``): the core edges offset by ``a`` joined by
+arcs of radius ``a`` around the vertices, the arcs split into straight elements with
+their nodes on the arc (:func:`rounded_boundary`). A convex body lies in the half-plane
+of each of its elements, so each particular field is regular inside it.
+
+Placement. A contact force enters at the point ``O_c`` where its line of action, through
+the given contact point, meets the boundary (the intersection closest to the contact
+point): moving a force along its line of action leaves its resultant and moment
+unchanged. A force almost tangent to the boundary (no intersection within ten times the
+contact point's distance to the boundary) is put at the closest boundary point instead;
+the moment this moves is reported in the load imbalance.
+
+Element integrals of a point force (exact). On a straight element with unit tangent
+``tau`` and outward normal ``n``, a source at ``O`` has ``x = q - O = d n + u tau`` with
+``d`` constant along the element, so ``-int sigma . n ds = (2/pi) int (F.x) d x / r^4 du``
+is, with ``F_n = F.n``, ``F_t = F.tau``, ``theta = atan(u/d)``,
+
+    (2/pi) [ F_n n J0 + (F_n tau + F_t n) J1 + F_t tau J2 ]  between the element's ends
+    J0 = (d u/(d^2+u^2) + theta)/2,  J1 = -d^2/(2 (d^2+u^2)),  J2 = (theta - d u/(d^2+u^2))/2
+
+(zero on elements whose line passes through the source, ``d = 0``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import halfplane
+
+__all__ = ["LOAD_MODELS", "rounded_boundary", "place_contacts", "point_element_forces",
+           "contact_remainder", "ContactSet"]
+
+LOAD_MODELS = ("point", "hertz", "paper")
+
+#: a force enters on its line of action when that meets the boundary within this many
+#: times the contact point's distance to the boundary (else: the closest point)
+_LINE_REACH = 10.0
+
+#: Gauss-Legendre points per sub-interval of a patch (in the angle u = sin(phi))
+_PATCH_GAUSS = 12
+_XG, _WG = np.polynomial.legendre.leggauss(_PATCH_GAUSS)
+
+
+# ---------------------------------------------------------------------------------------
+# boundary
+# ---------------------------------------------------------------------------------------
+def rounded_boundary(shape, element_length=None, arc_element_length=None):
+    """The BEM boundary of the true spheropolygon: offset edges and vertex arcs.
+
+    Parameters
+    ----------
+    shape : Spheropolygon
+    element_length : float, optional
+        Target length of the elements on the offset edges, m (default: the sphero-radius
+        ``a``). Offset edge ``e`` (length = core edge length) gets
+        ``max(1, round(L_e / h))`` equal elements.
+    arc_element_length : float, optional
+        Target arc length of the elements on a vertex arc (default ``h / 4``); an arc of
+        exterior angle ``phi`` gets ``max(1, ceil(phi a / h_arc))`` equal chords with
+        their nodes on the arc.
+
+    Returns
+    -------
+    Boundary
+        Elements counter-clockwise from the arc of vertex 0: the arc of vertex ``e`` then
+        offset edge ``e``. ``element_edge`` is ``e`` on offset edge ``e`` and -1 on the
+        arcs; ``element_vertex`` (extra attribute) is ``v`` on the arc of vertex ``v`` and
+        -1 on the edges; ``edge_offsets[e]`` is the first element of the arc of vertex
+        ``e``; ``edge_starts``/``edge_ends`` are the offset edges' end points.
+    """
+    from .boundary import Boundary
+    a = shape.sphero_radius
+    h = a if element_length is None else float(element_length)
+    if not h > 0:
+        raise ValueError("element_length must be > 0")
+    ha = 0.25 * h if arc_element_length is None else float(arc_element_length)
+    if not ha > 0:
+        raise ValueError("arc_element_length must be > 0")
+    V, nrm = shape.vertices, shape.edge_normals
+    n = shape.n_vertices
+    nodes, edge, vert, rank, offsets = [], [], [], [], [0]
+    for e in range(n):
+        a0 = math.atan2(nrm[e - 1, 1], nrm[e - 1, 0])
+        phi = (math.atan2(nrm[e, 1], nrm[e, 0]) - a0) % (2 * math.pi)
+        k_arc = max(1, math.ceil(phi * a / ha - 1e-9))
+        ang = a0 + phi * np.arange(k_arc) / k_arc
+        nodes.append(V[e][None, :] + a * np.column_stack([np.cos(ang), np.sin(ang)]))
+        ps, pe = V[e] + a * nrm[e], V[(e + 1) % n] + a * nrm[e]
+        k = max(1, int(np.rint(np.hypot(*(pe - ps)) / h)))
+        nodes.append(ps[None, :] + (np.arange(k) / k)[:, None] * (pe - ps)[None, :])
+        edge += [-1] * k_arc + [e] * k
+        vert += [e] * k_arc + [-1] * k
+        rank += list(range(k_arc + k))
+        offsets.append(offsets[-1] + k_arc + k)
+    starts = V + a * nrm
+    ends = np.roll(V, -1, axis=0) + a * nrm
+    b = Boundary(np.concatenate(nodes), np.array(edge), np.array(rank), np.array(offsets),
+                 shape, edge_starts=starts, edge_ends=ends)
+    b.element_vertex = np.array(vert, dtype=np.int64)
+    return b
+
+
+# ---------------------------------------------------------------------------------------
+# placement of the contact forces on the boundary
+# ---------------------------------------------------------------------------------------
+def place_contacts_numpy(boundary, forces, at):
+    """Boundary points of the contact forces (module docstring, "Placement").
+
+    Returns
+    -------
+    origins : (k, 2) ndarray
+        ``O_c`` on the boundary, m.
+    elements : (k,) ndarray of int
+        Element containing ``O_c``.
+    xi : (k,) ndarray
+        Position of ``O_c`` on its element, ``(O_c - start) . tau / L`` in [0, 1].
+    moved : (k,) ndarray of bool
+        True where the force was put at the closest boundary point (off its line of
+        action).
+    """
+    b = boundary
+    f = np.asarray(forces, float).reshape(-1, 2)
+    p = np.asarray(at, float).reshape(-1, 2)
+    k = f.shape[0]
+    A, D = b.starts, b.ends - b.starts                                # (N, 2)
+    rel = p[:, None, :] - A[None]                                     # (k, N, 2)
+    # closest boundary point
+    s = np.clip((rel * b.tangents[None]).sum(-1), 0.0, b.lengths[None])
+    foot = A[None] + s[..., None] * b.tangents[None]
+    d2 = ((p[:, None, :] - foot) ** 2).sum(-1)
+    e_near = np.argmin(d2, axis=1)
+    rows = np.arange(k)
+    dist = np.sqrt(d2[rows, e_near])
+    elements = e_near.copy()
+    xi = s[rows, e_near] / b.lengths[e_near]
+    # line of action p + t g (g = f / |f|): A + u D = p + t g, by Cramer's rule
+    fn = np.hypot(f[:, 0], f[:, 1])
+    ok = fn > 0
+    g = np.where(ok[:, None], f / np.where(ok, fn, 1.0)[:, None], 0.0)
+    det = -D[None, :, 0] * g[:, None, 1] + D[None, :, 1] * g[:, None, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = (-rel[..., 0] * g[:, None, 1] + rel[..., 1] * g[:, None, 0]) / det
+        t = (D[None, :, 0] * rel[..., 1] - D[None, :, 1] * rel[..., 0]) / det
+    valid = (np.abs(det) > 1e-14 * b.lengths[None]) & (u >= 0) & (u <= 1)
+    tt = np.where(valid, np.abs(t), np.inf)
+    e_line = np.argmin(tt, axis=1)
+    use = ok & (tt[rows, e_line] <= _LINE_REACH * dist + 1e-9 * b.lengths.min())
+    elements[use] = e_line[use]
+    xi[use] = np.clip(u[rows, e_line], 0.0, 1.0)[use]
+    origins = A[elements] + xi[:, None] * D[elements]
+    return origins, elements, xi, ok & ~use
+
+
+@numba.njit(cache=True)
+def _place_loop(A, D, T, L, p, f, reach, out_e, out_xi, out_moved):
+    N = A.shape[0]
+    for c in range(p.shape[0]):
+        best = np.inf
+        e_near = 0
+        s_near = 0.0
+        for e in range(N):
+            rx = p[c, 0] - A[e, 0]
+            ry = p[c, 1] - A[e, 1]
+            s = min(max(rx * T[e, 0] + ry * T[e, 1], 0.0), L[e])
+            dx = rx - s * T[e, 0]
+            dy = ry - s * T[e, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                e_near = e
+                s_near = s
+        dist = math.sqrt(best)
+        out_e[c] = e_near
+        out_xi[c] = s_near / L[e_near]
+        out_moved[c] = False
+        fn = math.hypot(f[c, 0], f[c, 1])
+        if fn == 0.0:
+            continue
+        gx = f[c, 0] / fn
+        gy = f[c, 1] / fn
+        tbest = np.inf
+        e_line = -1
+        u_line = 0.0
+        for e in range(N):
+            det = -D[e, 0] * gy + D[e, 1] * gx
+            if abs(det) <= 1e-14 * L[e]:
+                continue
+            rx = p[c, 0] - A[e, 0]
+            ry = p[c, 1] - A[e, 1]
+            u = (-rx * gy + ry * gx) / det
+            if u < 0.0 or u > 1.0:
+                continue
+            t = abs((D[e, 0] * ry - D[e, 1] * rx) / det)
+            if t < tbest:
+                tbest = t
+                e_line = e
+                u_line = u
+        if e_line >= 0 and tbest <= reach * dist + 1e-9 * L.min():
+            out_e[c] = e_line
+            out_xi[c] = u_line
+        else:
+            out_moved[c] = True
+
+
+def place_contacts_numba(boundary, forces, at):
+    """Numba twin of :func:`place_contacts_numpy`."""
+    b = boundary
+    f = np.ascontiguousarray(forces, float).reshape(-1, 2)
+    p = np.ascontiguousarray(at, float).reshape(-1, 2)
+    k = f.shape[0]
+    e, xi, moved = np.zeros(k, np.int64), np.zeros(k), np.zeros(k, np.bool_)
+    D = np.ascontiguousarray(b.ends - b.starts)
+    _place_loop(b.starts, D, b.tangents, b.lengths, p, f, _LINE_REACH, e, xi, moved)
+    return b.starts[e] + xi[:, None] * D[e], e, xi, moved
+
+
+def place_contacts(boundary, forces, at, backend="numba"):
+    """Boundary points of the contact forces (:func:`place_contacts_numpy`)."""
+    return halfplane._backend(backend, place_contacts_numba, place_contacts_numpy)(
+        boundary, forces, at)
+
+
+# ---------------------------------------------------------------------------------------
+# exact element integrals of the Flamant traction
+# ---------------------------------------------------------------------------------------
+def point_element_forces(boundary, origins, forces, group=None, n_groups=None,
+                         backend="numba"):
+    """``-int_e sigma_c . n ds`` on every element for point forces ``F_c`` at boundary
+    points ``O_c`` (exact, :func:`pybsem.bem.halfplane.flamant_element_forces`):
+    (k, N, 2), or (n_groups, N, 2) summed by ``group``."""
+    b = boundary
+    return halfplane.flamant_element_forces(b.starts, b.tangents, b.normals, b.lengths,
+                                            origins, forces, group, n_groups,
+                                            backend=backend)
+
+
+# ---------------------------------------------------------------------------------------
+# Hertz / Mindlin patches
+# ---------------------------------------------------------------------------------------
+def _arc_length_coordinates(boundary, origins, elements):
+    """Arc length of each element's ends relative to ``O_c``: (k, N) start and end."""
+    b = boundary
+    S = np.concatenate([[0.0], np.cumsum(b.lengths)])
+    Ltot = S[-1]
+    so = S[elements] + ((origins - b.starts[elements]) * b.tangents[elements]).sum(1)
+    s0 = np.mod(S[None, :-1] - so[:, None] + 0.5 * Ltot, Ltot) - 0.5 * Ltot
+    return s0, s0 + b.lengths[None]
+
+
+def _half_ellipse_integral(u):
+    """int_0^u sqrt(1 - v^2) dv for u in [-1, 1]."""
+    u = np.clip(u, -1.0, 1.0)
+    return 0.5 * (u * np.sqrt(1.0 - u * u) + np.arcsin(u))
+
+
+def _strip_nodes(w, breaks):
+    """Quadrature of ``int_-w^w g(s) sqrt(1 - s^2/w^2) ds``: nodes s (q,) and weights
+    (q,), Gauss-Legendre in phi (s = w sin phi) on sub-intervals split at ``breaks``."""
+    br = np.unique(np.concatenate([[-w, w], np.clip(breaks, -w, w)]))
+    ph = np.arcsin(np.clip(br / w, -1.0, 1.0))
+    s_all, w_all = [], []
+    for a, c in zip(ph[:-1], ph[1:]):
+        if c - a <= 1e-15:
+            continue
+        phi = 0.5 * (a + c) + 0.5 * (c - a) * _XG
+        s_all.append(w * np.sin(phi))
+        w_all.append(0.5 * (c - a) * _WG * w * np.cos(phi) ** 2)
+    return np.concatenate(s_all), np.concatenate(w_all)
+
+
+def strip_element_forces(boundary, origin, element, w, p0, q0):
+    """Remainder element forces (N, 2) of one elliptic strip on element ``element``'s
+    line centred at ``origin``: the patch mapped on the boundary by arc length (fixed
+    directions: pressure along the element's inward normal, shear along its tangent)
+    minus the strip field's traction, both integrated exactly over every element.
+    Elements collinear with the loaded one get zero (the two cancel there)."""
+    b = boundary
+    t, n = b.tangents[element], b.normals[element]
+    s0, s1 = _arc_length_coordinates(b, origin[None], np.array([element]))
+    s0, s1 = s0[0], s1[0]
+    # sources on the loaded line, split where the straight run through the element ends
+    near = (element + np.arange(-3, 4)) % b.n_elements
+    breaks = np.concatenate([((b.starts[near] - origin) @ t), ((b.ends[near] - origin) @ t)])
+    s, wt = _strip_nodes(w, breaks)
+    src = origin[None, :] + s[:, None] * t[None, :]
+    frc = wt[:, None] * (-p0 * n + q0 * t)[None, :]
+    out = point_element_forces(b, src, frc).sum(0)
+    share = w * (_half_ellipse_integral(s1 / w) - _half_ellipse_integral(s0 / w))
+    out += share[:, None] * (-p0 * n + q0 * t)[None, :]
+    col = (np.abs((b.starts - origin) @ n) <= 1e-12 * b.lengths) & \
+          ((b.normals @ n) > 1.0 - 1e-12)
+    out[col] = 0.0
+    return out
+
+
+def hertz_strips(P, Q, R_star, E_star, mu):
+    """Hertz pressure and Cattaneo-Mindlin shear of one contact as elliptic strips.
+
+    Parameters
+    ----------
+    P, Q : float
+        Normal (compressive > 0) and tangential load per unit thickness, N/m.
+    R_star, E_star, mu : float
+        Effective radius (m), effective modulus (Pa), friction coefficient.
+
+    Returns
+    -------
+    list of (w, p0, q0)
+        One strip ``(b, p0, q0)`` at full slip (``|Q| >= mu P``; then ``q0 = Q p0 / P``
+        so that the strip carries exactly ``Q``), two at partial slip: ``(b, p0,
+        mu p0 sign Q)`` and ``(c, 0, -mu p0 (c/b) sign Q)``,
+        ``c = b sqrt(1 - |Q|/(mu P))``. Empty for ``P <= 0`` (no Hertz patch).
+    """
+    if not P > 0:
+        return []
+    b = float(halfplane.hertz_half_width(P, R_star, E_star))
+    p0 = 2.0 * P / (math.pi * b)
+    if Q == 0 or mu <= 0 or abs(Q) >= mu * P:
+        return [(b, p0, Q * p0 / P)]
+    c = float(halfplane.mindlin_stick_half_width(b, Q, P, mu))
+    sg = math.copysign(1.0, Q)
+    strips = [(b, p0, mu * p0 * sg)]
+    if c > 0:
+        strips.append((c, 0.0, -mu * p0 * (c / b) * sg))
+    return strips
+
+
+# ---------------------------------------------------------------------------------------
+# the per-shape table of point-force remainders
+# ---------------------------------------------------------------------------------------
+#: positions on an element where the remainder of a unit force is tabulated (the ends
+#: as one-sided limits: the remainder jumps where the boundary has a kink)
+TABLE_XI = np.array([1e-7, 0.5, 1.0 - 1e-7])
+
+
+def remainder_table(boundary, backend="numba"):
+    """Remainder tractions of unit point forces at the table positions: (2N, 6N).
+
+    Column ``6 j + 2 a + i`` is the per-element traction ``t_R`` (Pa per N/m, layout
+    ``[t_x0, t_y0, t_x1, ...]``) of a unit force along axis ``i`` at
+    ``start_j + TABLE_XI[a] L_j tau_j``. A force at ``xi`` on element ``j`` has the
+    remainder ``sum_a phi_a(xi) (F_x col(j, a, 0) + F_y col(j, a, 1))`` with the
+    quadratic Lagrange weights :func:`table_weights` (interpolation error
+    ``O(L^3)`` of the remainder's smooth dependence on the force's position).
+    """
+    b = boundary
+    N = b.n_elements
+    src = (b.starts[:, None, :] + (TABLE_XI[None, :, None] * b.lengths[:, None, None])
+           * b.tangents[:, None, :])                                  # (N, 3, 2)
+    src = np.repeat(src.reshape(-1, 2), 2, axis=0)                    # (6N, 2)
+    unit = np.tile(np.eye(2), (3 * N, 1))                             # (6N, 2)
+    ef = point_element_forces(b, src, unit, backend=backend)          # (6N, N, 2)
+    return np.ascontiguousarray((ef / b.lengths[None, :, None]).reshape(6 * N, 2 * N).T)
+
+
+def table_weights(xi):
+    """Quadratic Lagrange weights (k, 3) at ``xi`` for the nodes 0, 1/2, 1."""
+    x = np.asarray(xi, float)
+    return np.column_stack([2 * (x - 0.5) * (x - 1), -4 * x * (x - 1), 2 * x * (x - 0.5)])
+
+
+def table_columns(elements, xi, forces):
+    """Columns (k, 6) and values (k, 6) of point forces in the remainder table."""
+    e = np.asarray(elements, np.int64)
+    w = table_weights(xi)                                             # (k, 3)
+    cols = 6 * e[:, None] + np.arange(6)[None, :]
+    f = np.asarray(forces, float).reshape(-1, 2)
+    vals = (w[:, :, None] * f[:, None, :]).reshape(-1, 6)
+    return cols, vals

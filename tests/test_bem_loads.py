@@ -1,0 +1,262 @@
+"""Contact load models: half-plane particular solutions and the remainder loads.
+
+Oracles: the closed forms of ``contact-loads.md`` (Flamant, Hertz p0 and b, McEwen's
+axis profile, tau_1 = 0.30 p0 at 0.78 b, the Mindlin stick zone), the Flamant kernel
+integrated over a strip by Gauss-Chebyshev quadrature (independent of the McEwen closed
+forms), and fine Gauss-Legendre quadrature of the Flamant traction (independent of the
+closed-form element integrals).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import pybsem
+from pybsem.bem import halfplane as hp
+from pybsem.bem import loads
+
+R_CORE, A = 0.0195, 1e-3
+
+
+def octagon():
+    ang = np.arange(8) * np.pi / 4 + np.pi / 8
+    return pybsem.Spheropolygon(R_CORE * np.c_[np.cos(ang), np.sin(ang)], A)
+
+
+def frame(theta):
+    t = np.array([math.cos(theta), math.sin(theta)])
+    return t, np.array([-t[1], t[0]])          # tangent, inward normal
+
+
+# -- Flamant -------------------------------------------------------------------------------
+def test_flamant_normal_force_on_axis_and_radial():
+    P = 2.5e4
+    t, v = frame(0.4)
+    O = np.array([0.01, -0.02])
+    z = np.array([1e-4, 1e-3, 1e-2])
+    pts = O + z[:, None] * v
+    s = hp.flamant_stress(pts, O, P * v)
+    szz = s[:, 0] * v[0] ** 2 + s[:, 1] * v[1] ** 2 + 2 * s[:, 2] * v[0] * v[1]
+    np.testing.assert_allclose(szz, -2 * P / (math.pi * z), rtol=1e-13)
+    # purely radial at any point: sigma . (x rotated by 90 degrees) = 0
+    rng = np.random.default_rng(0)
+    q = O + rng.uniform(0.1, 1, (20, 1)) * v + rng.uniform(-1, 1, (20, 1)) * t
+    F = np.array([3e3, -7e3])
+    s = hp.flamant_stress(q, O, F)
+    x = q - O
+    xp = np.c_[-x[:, 1], x[:, 0]]
+    tr = np.c_[s[:, 0] * xp[:, 0] + s[:, 2] * xp[:, 1], s[:, 2] * xp[:, 0] + s[:, 1] * xp[:, 1]]
+    assert np.abs(tr).max() < 1e-12 * np.abs(s).max()
+    # tension behind a tangential force
+    behind = O - 1e-3 * t + 1e-4 * v
+    sb = hp.flamant_stress(behind[None], O, 1e4 * t)
+    assert hp.flamant_stress(behind[None], O, 1e4 * t)[0] @ [t[0] ** 2, t[1] ** 2, 2 * t[0] * t[1]] > 0
+    assert sb.shape == (1, 3)
+    # zero traction on the loaded line away from O
+    line = O + np.array([-2e-3, -1e-4, 3e-4, 5e-3])[:, None] * t
+    assert np.abs(hp.flamant_traction(line, np.tile(-v, (4, 1)), O, F)).max() < 1e-6
+
+
+def test_flamant_twins_agree():
+    rng = np.random.default_rng(1)
+    p = rng.uniform(-1, 1, (50, 2))
+    o = rng.uniform(2, 3, (4, 2))
+    f = rng.normal(size=(4, 2))
+    a = hp.flamant_stress(p, o, f, backend="numba")
+    b = hp.flamant_stress(p, o, f, backend="numpy")
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14 * np.abs(b).max())
+    g = np.array([0, 1, 1, 0])
+    a = hp.flamant_stress_groups(p, o, f, g, 2, backend="numba")
+    b = hp.flamant_stress_groups(p, o, f, g, 2, backend="numpy")
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14 * np.abs(b).max())
+
+
+# -- elliptic strips (Hertz, Mindlin) -------------------------------------------------------
+@pytest.mark.parametrize("handed", [1, -1])
+@pytest.mark.parametrize("p0,q0", [(1.0, 0.0), (0.0, 1.0), (1.0, -0.4)])
+def test_strip_closed_form_equals_integrated_flamant(handed, p0, q0):
+    t, v = frame(0.7)
+    v = handed * v
+    O = np.array([0.3, -0.2])
+    w = 0.11
+    rng = np.random.default_rng(2)
+    loc = np.c_[rng.uniform(-0.5, 0.5, 12), rng.uniform(0.05, 0.4, 12)]
+    pts = O + loc[:, :1] * t + loc[:, 1:] * v
+    a = hp.strip_stress(pts, O, t, v, w, p0, q0)
+    b = hp.flamant_strip_quadrature(pts, O, t, v, w, p0, q0, n=2000)
+    np.testing.assert_allclose(a, b, atol=1e-12 * np.abs(b).max())
+
+
+def test_hertz_axis_profile_mcewen_and_max_shear():
+    b, p0 = 1.1e-4, 1.4e8
+    z = np.linspace(1e-3, 3, 3001) * b
+    ss, sz, tsz = hp.strip_stress_local(np.zeros_like(z), z, b, p0, 0.0)
+    zb = z / b
+    np.testing.assert_allclose(sz, -p0 / np.sqrt(1 + zb ** 2), rtol=1e-12)
+    np.testing.assert_allclose(ss, -p0 * ((1 + 2 * zb ** 2) / np.sqrt(1 + zb ** 2) - 2 * zb),
+                               rtol=1e-10, atol=1e-12 * p0)
+    assert np.abs(tsz).max() == 0.0
+    tau1 = 0.5 * (ss - sz)
+    i = np.argmax(tau1)
+    assert tau1[i] / p0 == pytest.approx(0.300, abs=0.002)
+    assert z[i] / b == pytest.approx(0.786, abs=0.005)
+
+
+def test_hertz_surface_pressure_and_trailing_edge_tension():
+    b, p0, mu = 1e-4, 1e8, 0.5
+    s = np.linspace(-0.99, 0.99, 7) * b
+    ss, sz, tsz = hp.strip_stress_local(s, np.zeros_like(s), b, p0, mu * p0)
+    np.testing.assert_allclose(sz, -p0 * np.sqrt(1 - (s / b) ** 2), rtol=1e-12)
+    np.testing.assert_allclose(tsz, -mu * p0 * np.sqrt(1 - (s / b) ** 2), rtol=1e-12)
+    # full slip: surface sigma_s = -p - 2 mu p0 s / b: tension 2 mu p0 at s = -b
+    np.testing.assert_allclose(ss, -p0 * np.sqrt(1 - (s / b) ** 2) - 2 * mu * p0 * s / b,
+                               rtol=1e-12, atol=1e-9 * p0)
+    edge = hp.strip_stress_local(np.array([-b * (1 + 1e-12)]), np.zeros(1), b, p0, mu * p0)
+    assert edge[0][0] == pytest.approx(2 * mu * p0, rel=1e-5)
+
+
+def test_hertz_sizes_of_the_paper_scene_and_mindlin_strips():
+    G, nu, P, a = 2e9, 0.2, 2.5e4, 1e-3
+    E = 2 * G * (1 + nu)
+    Es = E / (2 * (1 - nu ** 2))
+    assert Es == pytest.approx(2.5e9)
+    strips = loads.hertz_strips(P, 0.0, a, Es, 0.5)
+    (b, p0, q0), = strips
+    assert b == pytest.approx(math.sqrt(4 * P * a / (math.pi * Es)))
+    assert b == pytest.approx(1.13e-4, rel=0.01) and p0 == pytest.approx(1.41e8, rel=0.01)
+    assert p0 == pytest.approx(2 * P / (math.pi * b)) and q0 == 0.0
+    for Q in (0.1 * P, 0.3 * P, -0.45 * P):
+        st = loads.hertz_strips(P, Q, a, Es, 0.5)
+        c = b * math.sqrt(1 - abs(Q) / (0.5 * P))
+        assert len(st) == 2 and st[1][0] == pytest.approx(c)
+        # resultants of the surface tractions: P and Q
+        u = np.linspace(-1, 1, 200001) * b
+        q = sum(q0 * np.sqrt(np.clip(1 - (u / w) ** 2, 0, None)) for w, _, q0 in st)
+        p = sum(p0 * np.sqrt(np.clip(1 - (u / w) ** 2, 0, None)) for w, p0, _ in st)
+        du = u[1] - u[0]
+        assert np.sum(p) * du == pytest.approx(P, rel=1e-6)
+        assert np.sum(q) * du == pytest.approx(Q, rel=1e-5)
+        # the stick zone: q = mu p - mu p0 (c/b) sqrt(1 - u^2/c^2), |q| < mu p inside
+        inner = np.abs(u) < 0.9 * c
+        ref = np.sign(Q) * 0.5 * (p - p0 * (c / b) * np.sqrt(np.clip(1 - (u / c) ** 2, 0, None)))
+        np.testing.assert_allclose(q, ref, atol=1e-6 * p0)
+        assert np.all(np.abs(q[inner]) < 0.5 * p[inner])
+        outer = (np.abs(u) > 1.01 * c) & (np.abs(u) < b)
+        np.testing.assert_allclose(np.abs(q[outer]), 0.5 * p[outer], rtol=1e-12)
+    # beyond Coulomb or mu = 0: one strip carrying exactly Q
+    (w, p0, q0), = loads.hertz_strips(P, 0.7 * P, a, Es, 0.5)
+    assert q0 == pytest.approx(0.7 * p0)
+    assert loads.hertz_strips(-1.0, 0.0, a, Es, 0.5) == []
+
+
+# -- boundary of the true spheropolygon -----------------------------------------------------
+def test_rounded_boundary_follows_the_spheropolygon():
+    oc = octagon()
+    for h in (1e-3, 5e-4):
+        b = loads.rounded_boundary(oc, h)
+        # every node at distance a from the core polygon (nodes on the true boundary)
+        V, T, L = oc.vertices, oc.edge_tangents, oc.edge_lengths
+        rel = b.nodes[:, None, :] - V[None]
+        u = np.clip((rel * T[None]).sum(-1), 0, L[None])
+        d = np.hypot(*(rel - u[..., None] * T[None]).transpose(2, 0, 1)).min(1)
+        np.testing.assert_allclose(d, A, rtol=1e-12)
+        on_edge = b.element_vertex < 0
+        # perimeter tends to the true one (second order: chords on the arcs)
+        true = oc.edge_lengths.sum() + 2 * math.pi * A
+        err = true - b.lengths.sum()
+        assert 0 < err < (2 * math.pi * A) * (0.25 * h / A) ** 2 / 20
+        t1, t2 = b.tangents, np.roll(b.tangents, -1, axis=0)
+        assert np.all(t1[:, 0] * t2[:, 1] - t1[:, 1] * t2[:, 0] > -1e-12)       # convex
+        assert set(b.element_edge[on_edge]) == set(range(8))
+
+
+# -- placement and the exact element integrals ----------------------------------------------
+def _quadrature_forces(b, o, f, n=400):
+    x, w = np.polynomial.legendre.leggauss(n)
+    F, M = np.zeros((b.n_elements, 2)), 0.0
+    for j in range(b.n_elements):
+        s = (0.5 + 0.5 * x) * b.lengths[j]
+        q = b.starts[j] + s[:, None] * b.tangents[j]
+        sig = hp.flamant_stress_numpy(q, o, f)
+        n_ = b.normals[j]
+        t = -np.c_[sig[:, 0] * n_[0] + sig[:, 2] * n_[1], sig[:, 2] * n_[0] + sig[:, 1] * n_[1]]
+        ww = 0.5 * b.lengths[j] * w
+        F[j] = (ww[:, None] * t).sum(0)
+        M += (ww * (q[:, 0] * t[:, 1] - q[:, 1] * t[:, 0])).sum()
+    return F, M
+
+
+def test_point_remainder_exact_resultant_and_moment():
+    oc = octagon()
+    b = loads.rounded_boundary(oc)
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    at = np.array([[0.003, ap - 2e-5],                                # passive, flat edge
+                   [R_CORE * math.cos(math.pi / 8) + A * math.cos(0.5),
+                    R_CORE * math.sin(math.pi / 8) + A * math.sin(0.5)]])   # on an arc
+    f = np.array([[500.0, -1e4], [-2e4, -8e3]])
+    o, e, xi, moved = loads.place_contacts(b, f, at)
+    assert not moved.any()
+    # on the line of action: the moment about the origin is the given one
+    cross = lambda x, y: x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+    np.testing.assert_allclose(cross(o, f), cross(at, f), rtol=1e-12)
+    np.testing.assert_allclose(o, b.starts[e] + (xi * b.lengths[e])[:, None] * b.tangents[e])
+    for c in range(2):
+        ef = loads.point_element_forces(b, o[c][None], f[c][None])[0]
+        Fq, Mq = _quadrature_forces(b, o[c], f[c])
+        far = np.hypot(*(b.midpoints - o[c]).T) > 2 * b.lengths
+        np.testing.assert_allclose(ef[far], Fq[far], atol=1e-9 * abs(f[c]).max())
+        np.testing.assert_allclose(ef.sum(0), f[c], rtol=1e-12, atol=1e-9)
+        # the remainder load's moment equals the force's moment at O (quadrature)
+        assert Mq == pytest.approx(float(cross(o[c:c + 1], f[c:c + 1])[0]), rel=1e-5)
+        # zero on the loaded element's line
+        assert np.all(ef[e[c]] == 0.0)
+    g = loads.point_element_forces(b, o, f, backend="numpy")
+    np.testing.assert_allclose(loads.point_element_forces(b, o, f), g, atol=1e-12 * 2e4)
+
+
+def test_placement_twins_and_tangent_fallback():
+    b = loads.rounded_boundary(octagon())
+    rng = np.random.default_rng(4)
+    at = rng.uniform(-0.021, 0.021, (200, 2))
+    f = rng.normal(size=(200, 2))
+    r1 = loads.place_contacts(b, f, at, backend="numba")
+    r2 = loads.place_contacts(b, f, at, backend="numpy")
+    for x, y in zip(r1, r2):
+        np.testing.assert_array_equal(x, y)
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    o, e, xi, moved = loads.place_contacts(b, [[1e4, 0.0]], [[0.0, ap - 1e-5]])
+    assert moved[0] and o[0] == pytest.approx([0.0, ap])
+
+
+def test_strip_remainder_carries_the_contact_force():
+    b = loads.rounded_boundary(octagon())
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    Es = 2.5e9
+    cases = [(np.array([0.003, ap]), np.array([500.0, -2.5e4])),
+             (np.array([R_CORE * math.cos(math.pi / 8) + A * math.cos(0.3),
+                        R_CORE * math.sin(math.pi / 8) + A * math.sin(0.3)]),
+              np.array([-2e4, -8e3]))]
+    for at, f in cases:
+        o, e, xi, _ = loads.place_contacts(b, f[None], at[None])
+        n, t = b.normals[e[0]], b.tangents[e[0]]
+        strips = loads.hertz_strips(-f @ n, f @ t, A, Es, 0.5)
+        tot = sum(loads.strip_element_forces(b, o[0], e[0], *s) for s in strips)
+        np.testing.assert_allclose(tot.sum(0), f, rtol=1e-9, atol=1e-7 * abs(f).max())
+        assert np.all(tot[e[0]] == 0.0)
+
+
+def test_table_interpolates_the_exact_remainder():
+    b = loads.rounded_boundary(octagon())
+    tab = loads.remainder_table(b)
+    rng = np.random.default_rng(5)
+    for j in rng.integers(b.n_elements, size=10):
+        for x in (0.0, 0.5, 1.0):
+            o = b.starts[j] + x * b.lengths[j] * b.tangents[j]
+            f = rng.normal(size=2)
+            exact = loads.point_element_forces(b, o[None], f[None])[0] / b.lengths[:, None]
+            cols, vals = loads.table_columns([j], [x], f[None])
+            approx = (tab[:, cols[0]] @ vals[0]).reshape(-1, 2)
+            scale = np.abs(exact).max()
+            keep = np.abs(np.arange(b.n_elements) - j) > 1
+            np.testing.assert_allclose(approx[keep], exact[keep], atol=1e-5 * scale)
