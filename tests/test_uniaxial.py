@@ -102,3 +102,21 @@ def test_uniaxial_bigger_scene(lmp, tmp_path):
     C = d.contacts
     assert C["fy"][C["partner"] == -5].sum() == pytest.approx(-2e5, rel=1e-5)
     assert C["fy"][C["partner"] == -3].sum() == pytest.approx(2e5, rel=0.01)
+
+
+def test_uniaxial_big_scales_the_bar(lmp, tmp_path):
+    """inputs/uniaxial_big.in at a small size (nx 24, nlayer 5: 120 particles): the bar's
+    force, mass and damping are uniaxial.in's times nx / 8, so the bar carries 3 x 2e5 N,
+    and the packing reaches the criteria."""
+    out = tmp_path / "out"
+    r = lmp.run(f"variable uniaxial index {REPO / 'inputs' / 'uniaxial.in'}\n"
+                f"include {REPO / 'inputs' / 'uniaxial_big.in'}\n", tmp_path,
+                variables={"out": out, "shapes": REPO / "inputs" / "shapes.txt", "nlayer": 5,
+                           "nx": 24}, timeout=900).check()
+    assert "(120 particles," in r.output
+    d = read_dump(out / "uniaxial_octagon.dump")
+    assert d.quasistatic["flag"] == 1
+    assert len(d.particles["id"]) == 120
+    C = d.contacts
+    assert C["fy"][C["partner"] == -5].sum() == pytest.approx(-6e5, rel=1e-5)
+    assert C["fy"][C["partner"] == -3].sum() == pytest.approx(6e5, rel=0.01)
