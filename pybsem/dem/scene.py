@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dump_format import WALL_IDS, WALL_NAMES
 from ..shapes import Shape, make_shape
 from . import kernels as K
 from . import reference_numpy as R
@@ -17,10 +18,9 @@ from .reference_numpy import ContactError
 
 __all__ = ["Scene", "ForceResult", "ContactError", "WALL_IDS", "CONTACT_DTYPE", "shape_width"]
 
-#: wall ids of contract section 4 (the dump's partner column is -id)
-WALL_IDS = {"xlo": 1, "xhi": 2, "ylo": 3, "yhi": 4, "bar": 5}
+# WALL_IDS (pybsem.dump_format): a wall is the partner with a negative id, as in the dump;
+# the kernels number the walls -WALL_IDS[name] (1 xlo .. 4 yhi, 5 the bar)
 _WALL_GEOM = {"xlo": (0, 1.0), "xhi": (0, -1.0), "ylo": (1, 1.0), "yhi": (1, -1.0)}
-WALL_NAMES = {v: k for k, v in WALL_IDS.items()}
 
 #: one row per particle and contact (dump-format.md CONTACTS, plus xi, first, kind)
 CONTACT_DTYPE = np.dtype([
@@ -146,7 +146,7 @@ class Scene:
             if name not in _WALL_GEOM:
                 raise ValueError(f"unknown wall {name!r} (xlo, xhi, ylo, yhi; the bar is `bar=`)")
             axis, side = _WALL_GEOM[name]
-            wl.append((WALL_IDS[name], axis, float(c), side))
+            wl.append((-WALL_IDS[name], axis, float(c), side))
         wl.sort()
         self._walls = wl
         self._w_id = np.array([w[0] for w in wl], dtype=np.int64)
@@ -276,7 +276,7 @@ class Scene:
 
     @property
     def history(self):
-        """Tangential history {(first id, second id or -wall id, code): xi}.
+        """Tangential history {(first id, second id or wall id (negative), code): xi}.
 
         code = vertex v of the first particle (rules "continuous", and wall contacts);
         rules "v1": v * 65536 + (edge e: e; vertex w: 32768 + w) (contract section 2)."""
@@ -314,7 +314,7 @@ class Scene:
             msg = f"the centre of disk {I} is inside disk {J}: time step too large or kn too small"
         elif code == 4:
             J = j
-            name = WALL_NAMES[v]
+            name = WALL_NAMES[-v]        # v: the kernels' (positive) wall number
             if name == "bar":
                 where, ax, c = "the bar", "y", float(self._bar[1])
             else:
@@ -604,9 +604,9 @@ class Scene:
         self._ensure()
         qs = self.quasistatic() if quasistatic is None else quasistatic
         rows = self.contact_table()
-        walls = {-WALL_IDS[k]: (k, float(v)) for k, v in self.walls.items()}
+        walls = {WALL_IDS[k]: (k, float(v)) for k, v in self.walls.items()}
         if self._bar[0]:
-            walls[-5] = ("bar", float(self._bar[1]))
+            walls[WALL_IDS["bar"]] = ("bar", float(self._bar[1]))
         particles = dict(id=self.ids, shape=self._shp + 1, x=self._pos[:, 0], y=self._pos[:, 1],
                          theta=self._theta, vx=self._vel[:, 0], vy=self._vel[:, 1],
                          omega=self._omega, fx=self._force[:, 0], fy=self._force[:, 1],
