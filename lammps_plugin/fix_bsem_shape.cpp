@@ -27,7 +27,7 @@ const char *const THETA_NAME = "theta";             // d_theta
 
 FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), rho(0.0), thick(1.0), nslots(ContactHistory::DEFAULT_SLOTS), a_min(0.0),
-    m_min(0.0), rb_max(0.0), w_min(0.0), ishape(-1), itheta(-1), ihist(-1)
+    m_min(0.0), rb_max(0.0), w_min(0.0), nfile(0), ishape(-1), itheta(-1), ihist(-1)
 {
   if (narg < 5) utils::missing_cmd_args(FLERR, "fix bsem/shape", error);
   if (igroup != 0)
@@ -66,6 +66,7 @@ FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
   } catch (std::exception &e) {
     error->all(FLERR, "Fix bsem/shape: {}", e.what());
   }
+  nfile = (int) shapes.size();
 
   a_min = std::numeric_limits<double>::max();
   w_min = std::numeric_limits<double>::max();
@@ -77,7 +78,10 @@ FixBsemShape::FixBsemShape(LAMMPS *lmp, int narg, char **arg) :
   }
 
   comm_forward = 1;
-  restart_global = 1;    // history_slots and the shape count, checked against the restart
+  restart_global = 1;    // history_slots, the shape count, the added shapes
+  scalar_flag = 1;       // the number of shapes
+  global_freq = 1;
+  extscalar = 0;
   id_props = std::string(id) + "_PROPS";
   id_hist = std::string(id) + "_HIST";
 }
@@ -108,31 +112,124 @@ void FixBsemShape::post_constructor()
   find_indices();
 }
 
-/* global restart state: a version, history_slots, the number of shapes */
+/* global restart state, version 2: doubles {2, history_slots, file shapes, added shapes,
+   bytes of the records}, then one pack_shape record per added shape (version 1 had the
+   first three doubles) */
 void FixBsemShape::write_restart(FILE *fp)
 {
-  if (comm->me == 0) {
-    const double list[3] = {1.0, (double) nslots, (double) shapes.size()};
-    const int size = 3 * sizeof(double);
-    fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 3, fp);
-  }
+  if (comm->me != 0) return;
+  std::vector<char> rec;
+  for (size_t k = nfile; k < shapes.size(); k++) pack_shape(shapes[k], rec);
+  const double head[5] = {2.0, (double) nslots, (double) nfile, (double) (shapes.size() - nfile),
+                          (double) rec.size()};
+  const int size = (int) (sizeof(head) + rec.size());
+  fwrite(&size, sizeof(int), 1, fp);
+  fwrite(head, sizeof(double), 5, fp);
+  if (!rec.empty()) fwrite(rec.data(), 1, rec.size(), fp);
 }
 
 void FixBsemShape::restart(char *buf)
 {
   const auto *list = (const double *) buf;
+  const int version = (int) list[0];
   const int stored_slots = (int) list[1], stored_shapes = (int) list[2];
+  const int added = version >= 2 ? (int) list[3] : 0;
   if (stored_slots != nslots)
     error->all(FLERR,
                "Fix bsem/shape {}: history_slots {} differs from the restart file's {} (the "
                "per-atom history array keeps its width): use history_slots {}",
                id, nslots, stored_slots, stored_slots);
-  if (stored_shapes != (int) shapes.size() && comm->me == 0)
+  if (added > 0 && stored_shapes != nfile)
+    error->all(FLERR,
+               "Fix bsem/shape {}: {} has {} shapes, the restarted run's file had {} and {} "
+               "shapes were added after them: the atoms' i_shape would point to other shapes; "
+               "use the same shape file",
+               id, path, nfile, stored_shapes, added);
+  if (added == 0 && stored_shapes != nfile && comm->me == 0)
     error->warning(FLERR,
                    "Fix bsem/shape {}: {} has {} shapes, the restarted run had {}: the "
                    "particles' i_shape refer to the new file",
-                   id, path, shapes.size(), stored_shapes);
+                   id, path, nfile, stored_shapes);
+  const char *p = buf + 5 * sizeof(double);
+  const char *end = p + (version >= 2 ? (std::size_t) list[4] : 0);
+  for (int k = 0; k < added; k++) {
+    try {
+      append_shape(unpack_shape(p, end), "restart file");
+    } catch (BsemShapeError &e) {
+      error->all(FLERR, "Fix bsem/shape {}: restart file, added shape {}: {}", id, k + 1, e.what());
+    }
+  }
+}
+
+void FixBsemShape::append_shape(const BsemShape &s, const char *what)
+{
+  for (size_t k = 0; k < shapes.size(); k++)
+    if (shapes[k].name == s.name)
+      error->all(FLERR, "Fix bsem/shape {}: {}: shape name {} exists already (index {})", id,
+                 what, s.name, k + 1);
+  shapes.push_back(s);
+}
+
+/* fix_modify ID add_shape NAME sphero_radius A [density RHO] vertices N x1 y1 ... xN yN */
+int FixBsemShape::modify_param(int narg, char **arg)
+{
+  if (strcmp(arg[0], "add_shape") != 0) return 0;
+  const std::string cmd = fmt::format("fix_modify {} add_shape", id);
+  if (narg < 2) error->all(FLERR, "{}: needs NAME sphero_radius A vertices N x1 y1 ...", cmd);
+  const std::string name = arg[1];
+  if (!bsem_valid_shape_name(name))
+    error->all(FLERR, "{}: invalid shape name {} (allowed: [A-Za-z0-9_-]+)", cmd, name);
+  double a = -1.0, dens = 0.0;
+  std::vector<double> x, y;
+  int iarg = 2;
+  bool have_vertices = false;
+  while (iarg < narg && !have_vertices) {
+    const std::string key = arg[iarg];
+    if (iarg + 1 >= narg) error->all(FLERR, "{} {}: keyword {} needs a value", cmd, name, key);
+    if (key == "sphero_radius") {
+      a = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(a > 0.0)) error->all(FLERR, "{} {}: sphero_radius must be > 0, got {}", cmd, name, arg[iarg + 1]);
+      iarg += 2;
+    } else if (key == "density") {
+      dens = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (!(dens > 0.0)) error->all(FLERR, "{} {}: density must be > 0, got {}", cmd, name, arg[iarg + 1]);
+      iarg += 2;
+    } else if (key == "vertices") {
+      const int n = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (n < 1) error->all(FLERR, "{} {}: vertex count must be >= 1, got {}", cmd, name, n);
+      if (iarg + 2 + 2 * n > narg)
+        error->all(FLERR, "{} {}: vertices {} needs {} coordinates, got {}", cmd, name, n, 2 * n,
+                   narg - iarg - 2);
+      for (int k = 0; k < n; k++) {
+        x.push_back(utils::numeric(FLERR, arg[iarg + 2 + 2 * k], false, lmp));
+        y.push_back(utils::numeric(FLERR, arg[iarg + 3 + 2 * k], false, lmp));
+      }
+      iarg += 2 + 2 * n;
+      have_vertices = true;
+    } else {
+      error->all(FLERR, "{} {}: unknown keyword {} (known: sphero_radius density vertices, "
+                        "vertices last)", cmd, name, key);
+    }
+  }
+  if (!have_vertices) error->all(FLERR, "{} {}: the keyword vertices N x1 y1 ... is required", cmd, name);
+  if (a < 0.0) error->all(FLERR, "{} {}: sphero_radius A is required before vertices", cmd, name);
+  BsemShape s;
+  try {
+    s = make_shape(name, x, y, a, cmd + ": ");
+  } catch (BsemShapeError &e) {
+    error->all(FLERR, "{}", e.what());
+  }
+  s.density = dens;
+  append_shape(s, cmd.c_str());
+  if (comm->me == 0)
+    utils::logmesg(lmp, "fix bsem/shape {}: shape {} added as index {} (area {:.10g} m^2, "
+                        "{} vertices)\n", id, name, shapes.size(), s.area, s.nvertex);
+  return iarg;
+}
+
+double FixBsemShape::compute_scalar()
+{
+  return (double) shapes.size();
 }
 
 void FixBsemShape::find_indices()
@@ -188,7 +285,7 @@ void FixBsemShape::apply_properties()
                  "(valid: 1..{}); set i_shape for every atom",
                  atom->tag[i], k, id, ns, path, ns);
     const BsemShape &s = shapes[k - 1];
-    rmass[i] = rho * s.area * thick;
+    rmass[i] = density_of(s) * s.area * thick;
     radius[i] = s.bounding_radius;
     amin = std::min(amin, s.sphero_radius);
     wmin = std::min(wmin, bsem_shape_width(s));

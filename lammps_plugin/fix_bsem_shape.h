@@ -1,4 +1,5 @@
 /* fix ID group bsem/shape FILE density RHO [thickness T] [history_slots N]
+   fix_modify ID add_shape NAME sphero_radius A [density RHO] vertices N x1 y1 ... xN yN
 
    Shape templates and per-atom shape data of pybsem (docs/commands/fix_bsem_shape.md).
    Creates two fix property/atom (IDs <ID>_PROPS and <ID>_HIST) holding
@@ -7,7 +8,10 @@
      d2_bsem_history  contact-history slots (contact_history.h; ghost no)
    so that migration, restarts and read_data are LAMMPS' own. apply_properties() (called
    from init() and from pair bsem's init_style) checks every atom's shape index and sets
-   rmass = density * area * thickness and radius = bounding radius.
+   rmass = density * area * thickness (the shape's own density if it has one) and
+   radius = bounding radius. Shapes added by fix_modify add_shape (same on every rank,
+   between runs) follow the file's; they are written to restart files and come back when
+   the fix is defined again after read_restart.
    Ghost orientations: this fix forward-communicates d_theta in setup_pre_force() and
    pre_force(), i.e. after the positions and before the pair style computes. */
 #ifdef FIX_CLASS
@@ -37,6 +41,8 @@ class FixBsemShape : public Fix {
   void pre_force(int) override;
   void write_restart(FILE *) override;
   void restart(char *) override;
+  int modify_param(int, char **) override;
+  double compute_scalar() override;    // the number of shapes
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
 
@@ -57,6 +63,8 @@ class FixBsemShape : public Fix {
   double min_width() const { return w_min; }            // bsem_shape_width, shapes in use
   double thickness() const { return thick; }
   double density() const { return rho; }
+  double density_of(const BsemShape &s) const { return s.density > 0.0 ? s.density : rho; }
+  int nfile_shapes() const { return nfile; }    // shapes 1..nfile are the file's
   const std::string &file() const { return path; }
   int history_slots() const { return nslots; }
   int *shape_vector() const;         // atom->ivector of i_shape
@@ -68,9 +76,11 @@ class FixBsemShape : public Fix {
   int nslots;
   std::vector<BsemShape> shapes;
   double a_min, m_min, rb_max, w_min;
+  int nfile;    // how many of shapes come from the file; the rest were added
   std::string id_props, id_hist;
   int ishape, itheta, ihist;
   void find_indices();
+  void append_shape(const BsemShape &s, const char *what);
 };
 
 }    // namespace LAMMPS_NS

@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <cstddef>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -204,7 +206,8 @@ void spheropolygon_properties(const std::vector<double> &x, const std::vector<do
 }
 
 BsemShape make_shape(const std::string &name, const std::vector<double> &x,
-                     const std::vector<double> &y, double a, const std::string &where_)
+                     const std::vector<double> &y, double a, const std::string &where_,
+                     bool centre)
 {
   if (x.size() != y.size()) throw BsemShapeError(where_ + "x and y vertex counts differ");
   try {
@@ -214,6 +217,7 @@ BsemShape make_shape(const std::string &name, const std::vector<double> &x,
   }
   double area, cx, cy, polar;
   spheropolygon_properties(x, y, a, area, cx, cy, polar);
+  if (!centre) cx = cy = 0.0;
   BsemShape s;
   s.name = name;
   s.nvertex = (int) x.size();
@@ -365,4 +369,57 @@ std::vector<BsemShape> read_shape_file(const std::string &path)
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_shape_text(ss.str(), path);
+}
+
+bool bsem_valid_shape_name(const std::string &name)
+{
+  return valid_name(name);
+}
+
+namespace {
+template <class T> void put(std::vector<char> &buf, const T &v)
+{
+  const char *c = reinterpret_cast<const char *>(&v);
+  buf.insert(buf.end(), c, c + sizeof(T));
+}
+
+template <class T> T take(const char *&p, const char *end)
+{
+  if (end - p < (std::ptrdiff_t) sizeof(T)) throw BsemShapeError("truncated shape record");
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  p += sizeof(T);
+  return v;
+}
+}    // namespace
+
+// record: int name length, name bytes, double density, double a, int n, n x, n y
+void pack_shape(const BsemShape &s, std::vector<char> &buf)
+{
+  put(buf, (int) s.name.size());
+  buf.insert(buf.end(), s.name.begin(), s.name.end());
+  put(buf, s.density);
+  put(buf, s.sphero_radius);
+  put(buf, s.nvertex);
+  for (int k = 0; k < s.nvertex; k++) put(buf, s.x[k]);
+  for (int k = 0; k < s.nvertex; k++) put(buf, s.y[k]);
+}
+
+BsemShape unpack_shape(const char *&p, const char *end)
+{
+  const int len = take<int>(p, end);
+  if (len < 1 || len > end - p) throw BsemShapeError("corrupt shape record (name length)");
+  const std::string name(p, p + len);
+  p += len;
+  const double density = take<double>(p, end);
+  const double a = take<double>(p, end);
+  const int n = take<int>(p, end);
+  if (n < 1 || (std::ptrdiff_t) n * 16 > end - p)
+    throw BsemShapeError("corrupt shape record (vertex count)");
+  std::vector<double> x(n), y(n);
+  for (int k = 0; k < n; k++) x[k] = take<double>(p, end);
+  for (int k = 0; k < n; k++) y[k] = take<double>(p, end);
+  BsemShape s = make_shape(name, x, y, a, "restart: ", false);
+  s.density = density;
+  return s;
 }

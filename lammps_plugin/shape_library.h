@@ -18,6 +18,7 @@ struct BsemShape {
   double area = 0.0;               // spheropolygon area per unit thickness (m^2)
   double inertia_per_mass = 0.0;   // polar moment about the centroid / mass (m^2)
   double bounding_radius = 0.0;    // max |v| + a (m)
+  double density = 0.0;            // own mass density (kg/m^3); 0: the fix's density
   bool is_disk() const { return nvertex == 1; }
   // number of edges: 0 for a disk, nvertex otherwise (a two-vertex shape has 0->1 and 1->0)
   int nedge() const { return nvertex == 1 ? 0 : nvertex; }
@@ -59,10 +60,19 @@ std::vector<BsemShape> read_shape_file(const std::string &path);
 std::vector<BsemShape> parse_shape_text(const std::string &text, const std::string &path);
 
 /* Builds a validated, centred shape from raw vertices (throws BsemShapeError with `where`
-   prefixed to the message). */
+   prefixed to the message). centre = false keeps the vertices as given (they are centred
+   already, e.g. read back from a restart file: the same bits). */
 BsemShape make_shape(const std::string &name, const std::vector<double> &x,
                      const std::vector<double> &y, double sphero_radius,
-                     const std::string &where = "");
+                     const std::string &where = "", bool centre = true);
+
+/* True for a valid shape name ([A-Za-z0-9_-]+, docs/shape-format.md). */
+bool bsem_valid_shape_name(const std::string &name);
+
+/* Binary form of a shape (name, density, sphero-radius, vertices) appended to buf, and read
+   back from [p, end) (p advanced; BsemShapeError on a truncated or invalid record). */
+void pack_shape(const BsemShape &s, std::vector<char> &buf);
+BsemShape unpack_shape(const char *&p, const char *end);
 
 /* Exact spheropolygon properties about the given origin (no validation):
    area, centroid (cx, cy) and polar second moment about the centroid, per unit density and thickness. */
