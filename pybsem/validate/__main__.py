@@ -5,6 +5,8 @@ Sub-commands::
     brazilian [--case brazilian|flamant|patch] [--elements 16,32,...] [--fem-sizes 0.04,...]
               [--schemes constant,default] [--out docs] [--quick]
     stability [--part bem] [--out docs] [--quick]
+    contacts [--cases ...] [--models paper,point,hertz] [--schemes quadratic,constant]
+             [--lengths 1e-3,5e-4,2.5e-4] [--out docs] [--quick] [--report-only]
     report [--out docs]                 # rewrite docs/validation.md's tables from the CSVs
     all [--out docs] [--quick]          # every case above, then docs/validation.md tables
 
@@ -74,6 +76,26 @@ def build_parser() -> argparse.ArgumentParser:
                         "other cases' rows)")
     s.add_argument("--out", default="docs")
     s.add_argument("--quick", action="store_true")
+
+    c = sub.add_parser("contacts", help="contact loads: every BEM load model, scheme and "
+                       "element length against a P4 FEM reference (errors per depth band, "
+                       "time per particle); writes the Contact loads section of "
+                       "OUT/validation.md")
+    c.add_argument("--cases", type=_strs, default=None,
+                   help="brazilian_octagon,three_passive,active_corner,disk_four (default all)")
+    c.add_argument("--models", type=_strs, default=None,
+                   help="BEM load models (default paper,point,hertz; those StressSolver does "
+                        "not accept are reported and skipped)")
+    c.add_argument("--schemes", type=_strs, default=None,
+                   help="BEM schemes (default quadratic,constant)")
+    c.add_argument("--lengths", type=_floats, default=None,
+                   help="BEM element lengths in m (default 1e-3,5e-4,2.5e-4)")
+    c.add_argument("--out", default="docs", help="output folder (CSV/PNG in OUT/figures)")
+    c.add_argument("--quick", action="store_true",
+                   help="two coarse FEM meshes instead of four (minutes instead of ~half "
+                        "an hour); the FEM convergence rows then say so")
+    c.add_argument("--report-only", action="store_true",
+                   help="no measurement: figures and the validation.md section from the CSVs")
 
     r = sub.add_parser("report", help="rewrite the measured tables of OUT/validation.md "
                        "from the CSVs in OUT/figures (no measurement)")
@@ -213,6 +235,25 @@ def main(argv=None) -> int:
 
             stability_dem.run(out=args.out, quick=args.quick,
                               cases=args.cases if args.part == "dem" else None)
+        return 0
+    if args.cmd == "contacts":
+        from . import contacts, contacts_report
+
+        if not args.report_only:
+            from .fem import fem_available
+
+            ok, why = fem_available()
+            if not ok:
+                print(f"contacts: the FEM reference needs scikit-fem and triangle: {why}",
+                      file=sys.stderr)
+                return 1
+            contacts.run(cases=args.cases or contacts.cc.CASES,
+                         models=args.models or contacts.MODELS,
+                         schemes=args.schemes or contacts.SCHEMES,
+                         lengths=args.lengths or contacts.LENGTHS, out=args.out,
+                         quick=args.quick, figures=False)
+        contacts_report.figures(args.out)
+        contacts_report.write_section(args.out)
         return 0
     if args.cmd == "all":
         run_all(out=args.out, quick=args.quick, stability=not args.skip_stability)

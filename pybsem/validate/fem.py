@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse.linalg as spla
 
-__all__ = ["BrazilianFEM", "disk_mesh", "fem_available"]
+__all__ = ["BrazilianFEM", "ElasticFEM", "disk_mesh", "fem_available"]
 
 
 def fem_available() -> tuple[bool, str]:
@@ -101,40 +101,28 @@ def disk_mesh(h: float, R: float = 0.1, alpha: float = math.radians(7.5)):
     return M, m1
 
 
-@dataclass
-class BrazilianFEM:
-    """One mesh of the Brazilian disk: assemble and factorise once, solve per load case."""
+class ElasticFEM:
+    """Plane-strain linear elasticity on a curved ``MeshTri2``: the shared machinery.
 
-    h: float
-    R: float = 0.1
-    alpha: float = math.radians(7.5)
-    shear_modulus: float = 2e9
-    poisson: float = 0.2
-    solver: str = "auto"  # "splu", "amg" or "auto" (amg beyond amg_threshold DOF)
-    amg_threshold: int = 100_000
-    cg_rtol: float = 1e-10
-    timings: dict = field(default_factory=dict)
+    A subclass sets ``mesh`` (``MeshTri2``), ``mesh1`` (its straight-sided twin),
+    ``shear_modulus``, ``poisson``, ``solver``, ``amg_threshold`` and ``cg_rtol``, then
+    calls :meth:`_assemble` with the element and the two nodes that remove the rigid
+    modes: (u_x, u_y) fixed at ``node_xy`` and u_x at ``node_x`` (for a balanced load
+    their reactions vanish; :meth:`solve` reports them as ``reaction``).
+    """
 
-    def __post_init__(self):
-        from skfem import Basis, ElementTriP2, ElementVector, asm
+    def _assemble(self, element, node_xy: int, node_x: int):
+        from skfem import Basis, ElementVector, asm
         from skfem.models.elasticity import linear_elasticity
 
-        t0 = time.perf_counter()
-        self.mesh, self.mesh1 = disk_mesh(self.h, self.R, self.alpha)
-        t1 = time.perf_counter()
-        c1 = time.process_time()
         G, nu = self.shear_modulus, self.poisson
         lam = 2.0 * G * nu / (1.0 - 2.0 * nu)  # plane strain Lame constants
         self.lam, self.mu = lam, G
-        self.basis = Basis(self.mesh, ElementVector(ElementTriP2()))
+        self.basis = Basis(self.mesh, ElementVector(element))
         K = asm(linear_elasticity(lam, G), self.basis).tocsr()
         self.ndof = self.basis.N
-        # rigid modes: (ux, uy) at the centre node, ux at the top node
-        P = self.mesh.p
-        ic = int(np.argmin(P[0] ** 2 + P[1] ** 2))
-        it = int(np.argmin(P[0] ** 2 + (P[1] - self.R) ** 2))
         nd = self.basis.nodal_dofs
-        self.fixed = np.array([nd[0, ic], nd[1, ic], nd[0, it]])
+        self.fixed = np.array([nd[0, node_xy], nd[1, node_xy], nd[0, node_x]])
         self.free = np.setdiff1d(np.arange(self.ndof), self.fixed)
         self.K = K
         Kff = K[self.free][:, self.free].tocsc()
@@ -158,9 +146,6 @@ class BrazilianFEM:
             self._M = self._ml.aspreconditioner(cycle="V")
         else:
             raise ValueError(f"unknown solver {self.solver!r}")
-        t2 = time.perf_counter()
-        self.timings = {"mesh": t1 - t0, "setup": t2 - t1, "setup_cpu": time.process_time() - c1}
-        self.n_elements = self.mesh.t.shape[1]
 
     def _rigid_modes(self) -> np.ndarray:
         """Rigid-body modes on the dof locations (for the AMG near-null space)."""
@@ -171,24 +156,6 @@ class BrazilianFEM:
         B[0::2, 2] = -X[1, 0::2]
         B[1::2, 2] = X[0, 1::2]
         return B
-
-    def load_vector(self, p: float) -> np.ndarray:
-        """Radial pressure p (inward) on the arcs |angle - (+-pi/2)| <= alpha."""
-        from skfem import FacetBasis, LinearForm
-        from skfem.helpers import dot
-
-        m = self.mesh
-        facets = m.boundary_facets()
-        mid = m.p[:, m.facets[:, facets]].mean(axis=1)
-        ang = np.arctan2(mid[1], mid[0])
-        loaded = facets[np.abs(np.abs(ang) - math.pi / 2) < self.alpha]
-        fb = FacetBasis(m, self.basis.elem, facets=loaded, intorder=6)
-
-        @LinearForm
-        def pressure(v, w):
-            return -p * dot(w.n, v)
-
-        return pressure.assemble(fb)
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         u = np.zeros(self.ndof)
@@ -268,6 +235,55 @@ class BrazilianFEM:
         for c in range(3):
             out[:, c] = np.bincount(idx, weights=per[:, c], minlength=m) / cnt
         return out
+
+
+@dataclass
+class BrazilianFEM(ElasticFEM):
+    """One mesh of the Brazilian disk: assemble and factorise once, solve per load case."""
+
+    h: float
+    R: float = 0.1
+    alpha: float = math.radians(7.5)
+    shear_modulus: float = 2e9
+    poisson: float = 0.2
+    solver: str = "auto"  # "splu", "amg" or "auto" (amg beyond amg_threshold DOF)
+    amg_threshold: int = 100_000
+    cg_rtol: float = 1e-10
+    timings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        from skfem import ElementTriP2
+
+        t0 = time.perf_counter()
+        self.mesh, self.mesh1 = disk_mesh(self.h, self.R, self.alpha)
+        t1 = time.perf_counter()
+        c1 = time.process_time()
+        # rigid modes: (ux, uy) at the centre node, ux at the top node
+        P = self.mesh.p
+        ic = int(np.argmin(P[0] ** 2 + P[1] ** 2))
+        it = int(np.argmin(P[0] ** 2 + (P[1] - self.R) ** 2))
+        self._assemble(ElementTriP2(), ic, it)
+        t2 = time.perf_counter()
+        self.timings = {"mesh": t1 - t0, "setup": t2 - t1, "setup_cpu": time.process_time() - c1}
+        self.n_elements = self.mesh.t.shape[1]
+
+    def load_vector(self, p: float) -> np.ndarray:
+        """Radial pressure p (inward) on the arcs |angle - (+-pi/2)| <= alpha."""
+        from skfem import FacetBasis, LinearForm
+        from skfem.helpers import dot
+
+        m = self.mesh
+        facets = m.boundary_facets()
+        mid = m.p[:, m.facets[:, facets]].mean(axis=1)
+        ang = np.arctan2(mid[1], mid[0])
+        loaded = facets[np.abs(np.abs(ang) - math.pi / 2) < self.alpha]
+        fb = FacetBasis(m, self.basis.elem, facets=loaded, intorder=6)
+
+        @LinearForm
+        def pressure(v, w):
+            return -p * dot(w.n, v)
+
+        return pressure.assemble(fb)
 
     def run(self, p: float, points) -> tuple[np.ndarray, float, float]:
         c0 = time.process_time()

@@ -1,0 +1,192 @@
+"""Figures and Markdown tables of the contact-load study (from its CSVs, no measurement).
+
+``figures(out)`` writes ``OUT/figures/validation_contacts_errors.png`` (BEM error per band
+against the element length) and ``validation_contacts_fem.png`` (the FEM's convergence);
+``section(out)`` returns the measured block of the "Contact loads" section of
+``validation.md``; ``write_section(out)`` puts it between its markers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+from .._files import atomic_write_text
+from . import contact_cases as cc
+
+__all__ = ["figures", "section", "write_section", "targets", "BEGIN", "END"]
+
+BEGIN = "<!-- BEGIN CONTACTS (python -m pybsem.validate contacts) -->"
+END = "<!-- END CONTACTS -->"
+TARGET_DEEP, TARGET_MID, TARGET_RATIO, TARGET_HERTZ = 3e-3, 1e-2, 3.0, 2e-2
+
+
+def _rows(out, name):
+    from .contacts import read_rows
+
+    p = os.path.join(out, "figures", name)
+    return read_rows(p) if os.path.exists(p) else []
+
+
+def figures(out="docs", log=print):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bem = _rows(out, "validation_contacts.csv")
+    fem = _rows(out, "validation_contacts_fem.csv")
+    cases = list(dict.fromkeys(r["case"] for r in bem + fem))
+    if bem:
+        fig, axes = plt.subplots(len(cases), 2, figsize=(10, 3.2 * len(cases)), squeeze=False)
+        for i, case in enumerate(cases):
+            for j, band in enumerate(("deep", "2-5mm")):
+                ax = axes[i, j]
+                sel = [r for r in bem if r["case"] == case and r["band"] == band]
+                for key in dict.fromkeys((r["model"], r["scheme"]) for r in sel):
+                    rs = sorted((r for r in sel if (r["model"], r["scheme"]) == key),
+                                key=lambda r: r["element_length"])
+                    ax.loglog([r["element_length"] * 1e3 for r in rs],
+                              [r["err_max"] for r in rs], "o-", label=f"{key[0]}/{key[1]}")
+                ax.axhline(TARGET_DEEP if band == "deep" else TARGET_MID, color="k", ls="--",
+                           lw=0.8)
+                ax.set_title(f"{case}: {band}", fontsize=9)
+                ax.set_xlabel("element length (mm)")
+                ax.set_ylabel("max error / S")
+                ax.grid(True, which="both", alpha=0.3)
+        axes[0, 0].legend(fontsize=7)
+        fig.tight_layout()
+        p = os.path.join(out, "figures", "validation_contacts_errors.png")
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        log(f"wrote {p}")
+    conv = [r for r in fem if r["loads"] in ("point", "hertz")]
+    if conv:
+        fig, axes = plt.subplots(1, len(cases), figsize=(3.6 * len(cases), 3.4), squeeze=False)
+        for ax, case in zip(axes[0], cases):
+            for loads in ("point", "hertz"):
+                for band, mk in zip(cc.BANDS, "osd^"):
+                    rs = [r for r in conv if r["case"] == case and r["loads"] == loads
+                          and r["band"] == band and r["diff_max"] > 0]
+                    if rs:
+                        ax.loglog([r["ndof"] for r in rs], [r["diff_max"] for r in rs],
+                                  mk + ("-" if loads == "point" else ":"),
+                                  label=f"{loads} {band}")
+            ax.axhline(1e-4, color="k", ls="--", lw=0.8)
+            ax.set_title(case, fontsize=9)
+            ax.set_xlabel("DOF")
+            ax.grid(True, which="both", alpha=0.3)
+        axes[0, 0].set_ylabel("max |level - finest| / S")
+        axes[0, 0].legend(fontsize=6)
+        fig.tight_layout()
+        p = os.path.join(out, "figures", "validation_contacts_fem.png")
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        log(f"wrote {p}")
+
+
+def _pct(v):
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.3g}"
+
+
+def targets(bem, default_model):
+    """Rows (case, deep at 1 mm, 2-5 mm at 1 mm, deep ratio 1 -> 0.5 mm, verdict)."""
+    out = []
+    for case in dict.fromkeys(r["case"] for r in bem):
+        def err(band, h):
+            for r in bem:
+                if (r["case"], r["model"], r["scheme"], r["band"]) == (
+                        case, default_model, "quadratic", band) and \
+                        abs(r["element_length"] - h) < 1e-9:
+                    return r["err_max"]
+            return math.nan
+        d1, m1, d2 = err("deep", 1e-3), err("2-5mm", 1e-3), err("deep", 5e-4)
+        ratio = d1 / d2 if d2 > 0 else math.nan
+        ok = d1 <= TARGET_DEEP and m1 <= TARGET_MID and ratio >= TARGET_RATIO
+        out.append((case, d1, m1, ratio, "met" if ok else "not met"))
+    return out
+
+
+def section(out="docs"):
+    bem = _rows(out, "validation_contacts.csv")
+    fem = _rows(out, "validation_contacts_fem.csv")
+    hz = _rows(out, "validation_contacts_hertz.csv")
+    lines = [BEGIN, ""]
+    models = list(dict.fromkeys(r["model"] for r in bem))
+    lines.append("Load models measured: " + ", ".join(f"`{m}`" for m in models) + "; "
+                 "missing from this StressSolver: "
+                 + (", ".join(f"`{m}`" for m in ("paper", "point", "hertz")
+                              if m not in models) or "none") + ".")
+    if fem:
+        lines += ["", "### FEM reference: convergence (max |level - finest| / S per band)",
+                  "", "| case | loads | h (mm) | grading | DOF | deep | 2-5 mm | 0.5-2 mm "
+                  "| boundary | imbalance (force, moment) |", "|" + "---|" * 10]
+        keys = dict.fromkeys((r["case"], r["loads"], r.get("h"), r.get("grading"))
+                             for r in fem if r["loads"] in ("point", "hertz"))
+        for case, loads, h, g in keys:
+            d = {r["band"]: r for r in fem if (r["case"], r["loads"], r.get("h"),
+                                               r.get("grading")) == (case, loads, h, g)}
+            r0 = d["deep"]
+            lines.append(f"| {case} | {loads} | {h * 1e3:g} | {g:g} | {int(r0['ndof'])} | "
+                         + " | ".join(f"{d[b]['diff_max']:.1e}" if d[b]["diff_max"] > 0
+                                      else "reference" for b in cc.BANDS)
+                         + f" | {r0['imbalance_force']:.0e}, {r0['imbalance_moment']:.0e} |")
+        eff = [r for r in fem if r["loads"] == "patch effect"]
+        if eff:
+            lines += ["", "Point-like loads against true point forces (the patch effect, "
+                      "half-plane estimate, max / S):", "", "| case | "
+                      + " | ".join(cc.BANDS) + " |", "|" + "---|" * (1 + len(cc.BANDS))]
+            for case in dict.fromkeys(r["case"] for r in eff):
+                d = {r["band"]: r["diff_max"] for r in eff if r["case"] == case}
+                lines.append(f"| {case} | " + " | ".join(f"{d[b]:.1e}" for b in cc.BANDS)
+                             + " |")
+    if bem:
+        lines += ["", "### BEM against the FEM (max error / S in %, per band; time per "
+                  "particle in ms)", "", "| case | model | scheme | L (mm) | deep | 2-5 mm | "
+                  "0.5-2 mm | boundary (NaN) | S (MPa) | set-up (s) | particle (ms) |",
+                  "|" + "---|" * 11]
+        keys = dict.fromkeys((r["case"], r["model"], r["scheme"], r["element_length"])
+                             for r in bem)
+        for k in keys:
+            d = {r["band"]: r for r in bem
+                 if (r["case"], r["model"], r["scheme"], r["element_length"]) == k}
+            r0 = d["deep"]
+            nb = d["boundary"]
+            lines.append(f"| {k[0]} | {k[1]} | {k[2]} | {k[3] * 1e3:g} | "
+                         + " | ".join(_pct(d[b]["err_max"]) for b in cc.BANDS[:3])
+                         + f" | {_pct(nb['err_max'])} ({int(nb['n_nan'])}/{int(nb['n_points'])})"
+                         + f" | {r0['normaliser'] / 1e6:.3g} | {r0['t_setup']:.2f} | "
+                         f"{1e3 * r0['t_particle']:.3g} |")
+        default = "point" if "point" in models else "paper"
+        lines += ["", f"Targets with the defaults (`{default}`, quadratic, L = 1 mm): deep "
+                  f"<= {100 * TARGET_DEEP:g} %, 2-5 mm <= {100 * TARGET_MID:g} %, deep error "
+                  f"cut >= {TARGET_RATIO:g}x from L = 1 to 0.5 mm:", "",
+                  "| case | deep (%) | 2-5 mm (%) | ratio | verdict |", "|---|---|---|---|---|"]
+        for case, d1, m1, ratio, verdict in targets(bem, default):
+            lines.append(f"| {case} | {_pct(d1)} | {_pct(m1)} | {ratio:.2f} | {verdict} |")
+    if hz:
+        lines += ["", "### Hertz line contact on a flat edge (axis below the top contact of "
+                  "the Brazilian octagon)", "", "| method | L (mm) | b (mm) | p0 (MPa) | "
+                  "p0 error | tau_max / p0 | z / b | tau error | z error | axis profile / p0 |",
+                  "|" + "---|" * 10]
+        for r in hz:
+            lines.append(f"| {r['method']} | {r['element_length'] * 1e3:g} | {r['b'] * 1e3:.4g}"
+                         f" | {r['p0'] / 1e6:.4g} | {r['p0_err']:+.2%} | {r['tau_max']:.4f} | "
+                         f"{r['z_tau_max_over_b']:.4f} | {r['tau_err']:+.2%} | "
+                         f"{r['z_err']:+.2%} | {r['profile_err']:.1e} |")
+    lines += ["", END]
+    return "\n".join(lines)
+
+
+def write_section(out="docs", log=print):
+    """Replace the block between :data:`BEGIN` and :data:`END` of OUT/validation.md (or
+    append a "Contact loads" section with it)."""
+    path = os.path.join(out, "validation.md")
+    block = section(out)
+    text = open(path).read() if os.path.exists(path) else "# Validation\n"
+    if BEGIN in text and END in text:
+        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip() + "\n\n## Contact loads\n\n" + block + "\n"
+    atomic_write_text(path, text)
+    log(f"wrote {path}")
