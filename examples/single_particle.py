@@ -65,6 +65,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
 import pybsem  # noqa: E402
+from pybsem.bem import boundary_of  # noqa: E402
 from pybsem.shapes import ellipse_polygon  # noqa: E402
 
 R = 0.1                  # m, the circle's radius (paper section 3.3.1)
@@ -82,7 +83,7 @@ MPA = 1e-6
 
 
 class Particle:
-    """A shape with its StressSolver, its evaluation grid and load helpers."""
+    """A shape with its StressSolver, its evaluation grid and its loads."""
 
     def __init__(self, name, ar, cfg):
         self.name = name
@@ -91,8 +92,7 @@ class Particle:
         if ar == 1.0:
             self.shape = pybsem.Disk(R, n_elements=cfg.disk_elements)
         else:
-            s = ellipse_polygon(ar, AREA, cfg.n_vertices, cfg.sphero)
-            self.shape = pybsem.Spheropolygon(s.vertices, s.sphero_radius)
+            self.shape = boundary_of(ellipse_polygon(ar, AREA, cfg.n_vertices, cfg.sphero))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.solver = pybsem.StressSolver(self.shape, shear_modulus=G, poisson=NU)

@@ -128,9 +128,9 @@ def run_bem(dump, h5, grid, plot):
 
 
 def analyse(h5path, dump_path, grid):
-    """PV, AVM and friends from one results file."""
-    import h5py
+    """PV, AVM and friends from one results file (any layout: pybsem.results)."""
     from pybsem.dump import read_dump
+    from pybsem.results import read_results
 
     dump = read_dump(dump_path)
     s1_grid, s1_all, stds, imbal = [], [], [], []
@@ -139,38 +139,35 @@ def analyse(h5path, dump_path, grid):
     loaded = 0
     n = 0
     pv = (-np.inf, None, None)
-    with h5py.File(h5path, "r") as f:
-        g0 = f["dumps/0"]
-        for pid in g0["ids"][:]:
-            g = g0[f"particles/{pid}"]
-            ok = g["trusted"][:]
-            pts = g["points"][:]
-            s1 = g["principal"][:, 0]
-            sig = g["sigma_global"][:]
-            rb = dump.shape_of(int(pid)).bounding_radius
-            lin = np.linspace(-rb, rb, grid)
-            tol = 1e-9 * rb
-            on = (np.abs(pts[:, 0:1] - lin[None]).min(1) < tol) & \
-                 (np.abs(pts[:, 1:2] - lin[None]).min(1) < tol)
-            s1_grid.append(s1[ok & on])
-            s1_all.append(s1[ok])
-            k = int(np.argmax(np.where(ok, s1, -np.inf)))
-            if s1[k] > pv[0]:
-                pv = (float(s1[k]), int(pid), pts[k])
-            stds.append(float(s1[ok & on].std()))
-            # equal depth: points at least DEPTH inside the particle's surface (a polygon's
-            # trusted core is exactly that; a disk's trusted area reaches R - l/2)
-            sh = dump.shape_of(int(pid))
-            deep = ok & (np.hypot(pts[:, 0], pts[:, 1]) <= sh.sphero_radius - DEPTH
-                         if sh.is_disk else ok)
-            d_grid.append(s1[deep & on])
-            d_all.append(s1[deep])
-            imbal.append(float(g.attrs["imbalance_relative"]))
-            mags = np.abs(sig[ok]).max(axis=0)
-            n += 1
-            if g.attrs["ncontacts"] > 0 and mags.max() > 0:
-                loaded += 1
-                comp_major += int(mags[1] >= mags[0] and mags[1] >= mags[2])
+    for (_, pid), g in read_results(h5path, dump=0).items():
+        ok = np.asarray(g["trusted"], bool)
+        pts = np.asarray(g["points"], float)
+        s1 = np.asarray(g["principal"], float)[:, 0]
+        sig = np.asarray(g["sigma_global"], float)
+        sh = dump.shape_of(pid)
+        rb = sh.bounding_radius
+        lin = np.linspace(-rb, rb, grid)
+        tol = 1e-9 * rb
+        on = (np.abs(pts[:, 0:1] - lin[None]).min(1) < tol) & \
+             (np.abs(pts[:, 1:2] - lin[None]).min(1) < tol)
+        s1_grid.append(s1[ok & on])
+        s1_all.append(s1[ok])
+        k = int(np.argmax(np.where(ok, s1, -np.inf)))
+        if s1[k] > pv[0]:
+            pv = (float(s1[k]), pid, pts[k])
+        stds.append(float(s1[ok & on].std()))
+        # equal depth: points at least DEPTH inside the particle's surface (a polygon's
+        # trusted core is exactly that; a disk's trusted area reaches R - l/2)
+        deep = ok & (np.hypot(pts[:, 0], pts[:, 1]) <= sh.sphero_radius - DEPTH
+                     if sh.is_disk else ok)
+        d_grid.append(s1[deep & on])
+        d_all.append(s1[deep])
+        imbal.append(float(g["imbalance_relative"]))
+        mags = np.abs(sig[ok]).max(axis=0)
+        n += 1
+        if g["ncontacts"] > 0 and mags.max() > 0:
+            loaded += 1
+            comp_major += int(mags[1] >= mags[0] and mags[1] >= mags[2])
     allg = np.concatenate(s1_grid)
     alls = np.concatenate(s1_all)
     lc = dump.local_frame(pv[1])
@@ -196,23 +193,20 @@ def library_timing(h5path, dump_path):
     and the largest difference from the stress command's sigma."""
     import warnings
 
-    import h5py
     import pybsem
+    from pybsem.bem import boundary_of
     from pybsem.dump import read_dump
+    from pybsem.results import read_results
 
     dump = read_dump(dump_path)
-    thick = float(dump.material.get("thickness", 1.0)) if hasattr(dump, "material") else 1.0
-    with h5py.File(h5path, "r") as f:
-        g0 = f["dumps/0"]
-        ids = [int(i) for i in g0["ids"][:]]
-        ref = {i: g0[f"particles/{i}/sigma"][:] for i in ids}
-        pts = g0[f"particles/{ids[0]}/points"][:]
-        thick = float(g0.attrs.get("thickness", thick))
-    sh = dump.shape_of(ids[0])
+    thick = float(dump.material["thickness"])
+    res = read_results(h5path, dump=0)
+    ids = [pid for _, pid in res]
+    ref = {pid: np.asarray(g["sigma"], float) for (_, pid), g in res.items()}
+    pts = np.asarray(res[(0, ids[0])]["points"], float)
     t0 = time.perf_counter()
-    geom = (pybsem.Disk(sh.sphero_radius, n_elements=300) if sh.is_disk
-            else pybsem.Spheropolygon(sh.vertices, sh.sphero_radius))
-    solver = pybsem.StressSolver(geom, shear_modulus=2e9, poisson=0.2, warn_imbalance=None)
+    shape = boundary_of(dump.shape_of(ids[0]), disk_elements=300)
+    solver = pybsem.StressSolver(shape, shear_modulus=2e9, poisson=0.2, warn_imbalance=None)
     solver.operator(pts)
     setup = time.perf_counter() - t0
     diff = 0.0

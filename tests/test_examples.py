@@ -109,4 +109,6 @@ def test_uniaxial_circularity_quick(tmp_path, lmp):
         assert r["PV_MPa"] > 0 and r["AVM_MPa"] > 0
     for r in data["runs"]:
         assert r["dem"]["steps"] is not None and r["dem"]["quasistatic"] in (0, 1)
-        assert r["lib"]["max_rel_diff"] < 1e-9
+        # the library's float64 stress against the stored one (a results file may store
+        # float32 fields: their rounding, ~6e-8, is the bound)
+        assert r["lib"]["max_rel_diff"] < 1e-6
