@@ -1,4 +1,5 @@
-"""Run a scene until the quasi-static criteria of paper eqs. 30-31 hold (contract 7)."""
+"""Run a scene until the quasi-static criteria of paper eqs. 30-31 hold (contact-model.md
+section 7)."""
 
 from __future__ import annotations
 

@@ -53,7 +53,7 @@ class ForceResult:
 
 
 def shape_width(shape):
-    """The particle width of contract section 6: w = 2 (c + a), c the distance from the
+    """The particle width of contact-model.md section 6: w = 2 (c + a), c the distance from the
     centroid (the local origin) to the nearest edge line of the core, 0 for a disk and a
     two-vertex shape."""
     V = np.asarray(shape.vertices, np.float64)
@@ -76,7 +76,7 @@ def _as_shape(s, k):
 
 
 class Scene:
-    """A 2D packing of spheropolygons, walls and a loading bar (contract sections 1-7).
+    """A 2D packing of spheropolygons, walls and a loading bar (contact-model.md sections 1-7).
 
     See ``docs/reference-dem.md`` for every argument. ``shape_index`` is 0-based into
     ``shapes`` unless ``shape_base=1`` (the shape file / dump numbering)."""
@@ -164,7 +164,7 @@ class Scene:
                              float(b.get("force", -2e5)), float(b.get("damping", 0.0))]
             if not self._bar[3] > 0:
                 raise ValueError("bar mass must be > 0")
-        # stable time step (contract 6)
+        # stable time step (contact-model.md section 6)
         self.dt_safety = float(dt_safety)
         if n:
             m_min = float(self.mass.min())
@@ -255,7 +255,8 @@ class Scene:
 
     @property
     def w_min(self):
-        """The smallest particle width in use (contract 6, :func:`shape_width`)."""
+        """The smallest particle width in use (contact-model.md section 6,
+        :func:`shape_width`)."""
         return float(self._w_min)
 
     def index_of(self, particle_id):
@@ -279,7 +280,7 @@ class Scene:
         """Tangential history {(first id, second id or wall id (negative), code): xi}.
 
         code = vertex v of the first particle (rules "continuous", and wall contacts);
-        rules "v1": v * 65536 + (edge e: e; vertex w: 32768 + w) (contract section 2)."""
+        rules "v1": v * 65536 + (edge e: e; vertex w: 32768 + w) (contact-model.md section 2)."""
         return {self._decode(k): float(x) for k, x in zip(self._h_keys, self._h_xi)}
 
     @history.setter
@@ -304,7 +305,8 @@ class Scene:
                          self.damp_viscous, a_min, self._w_min])
 
     def _raise(self, step=None):
-        """Raise the ContactError of ``self._err`` (contract 6), at step ``step``."""
+        """Raise the ContactError of ``self._err`` (contact-model.md section 6), at step
+        ``step``."""
         code, v, i, j = (int(x) for x in self._err)
         self._err[:] = 0
         step = self.step_count if step is None else int(step)
@@ -335,7 +337,8 @@ class Scene:
         raise ContactError(code, v, I, J, msg)
 
     def _disp_message(self, d, step, error):
-        """The displacement warning or error of contract 6 (d: a disp[0:6] or [6:12] row)."""
+        """The displacement warning or error of contact-model.md section 6 (d: a disp[0:6] or
+        [6:12] row)."""
         i = int(d[2])
         v, w, s = float(d[3]), float(d[4]), float(d[5])
         r = float(self._s_rb[self._shp[i]])
@@ -469,13 +472,14 @@ class Scene:
 
     # ------------------------------------------------------------------ integration
     def step(self, n=1):
-        """n velocity-Verlet steps (contract section 5), the bar included. Uses the forces
+        """n velocity-Verlet steps (contact-model.md section 5), the bar included. Uses the forces
         of the last evaluation for the first half-kick (``setup()`` if there are none)."""
         n = int(n)
         self._ensure()
         if n <= 0:
             return
-        # the displacement check (contract 6) warns once per call, like once per LAMMPS run
+        # the displacement check (contact-model.md section 6) warns once per call, like once
+        # per LAMMPS run
         self._disp[:] = 0.0
         step0 = self.step_count
         if self.backend == "numba":
@@ -544,17 +548,17 @@ class Scene:
 
     # ------------------------------------------------------------------ diagnostics
     def default_tolerances(self):
-        """(e_f, e_tau, e_v, e_w) of contract section 7."""
+        """(e_f, e_tau, e_v, e_w) of contact-model.md section 7."""
         a = self.a_min
         return 1e-6 * a * self.kn, (1e-3 * a) ** 2 * self.kt, 1e-4, 1e-4
 
     def quasistatic(self, e_f=None, e_tau=None, e_v=1e-4, e_w=1e-4, include_bar=True):
-        """(flag, max_F, max_tau, max_v, max_omega): paper eqs. 30-31 (contract section 7)
+        """(flag, max_F, max_tau, max_v, max_omega): paper eqs. 30-31 (contact-model.md section 7)
         on the undamped contact forces of the last evaluation and the current velocities;
         the maxima are over the particles. With a bar and ``include_bar`` (the proposal of
         docs/reference-dem.md), the flag also needs the bar at rest and balanced:
         ``|F_y + reaction| <= e_f`` and ``|v_bar| <= e_v`` (else a packing the bar has not
-        reached yet is "quasi-static"); ``include_bar=False`` is contract v1 literally."""
+        reached yet is "quasi-static"); ``include_bar=False`` is section 7 literally."""
         self._ensure()
         d = self.default_tolerances()
         e_f = d[0] if e_f is None else float(e_f)
