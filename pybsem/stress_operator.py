@@ -16,9 +16,10 @@ import warnings
 
 import numpy as np
 
-from .geometry import Disk, Spheropolygon
+from .bem.boundary import boundary_of
+from .bem.solver import AccuracyWarning, OutsideWarning, StressSolver
+from .frames import to_local
 from .shapes import Shape
-from .solver import AccuracyWarning, OutsideWarning, StressSolver
 
 __all__ = ["ShapeOperator", "ShapeMeta", "shape_key", "UsageError", "ComputeError",
            "for_the_command", "shape_warnings", "one_line"]
@@ -103,13 +104,10 @@ class ShapeOperator:
         self.element_length = element_length
         self.disk_elements = int(disk_elements)
         self.grid = int(grid)
-        if shape.is_disk:
-            geom = Disk(shape.sphero_radius, n_elements=int(disk_elements))
-        elif shape.n_vertices == 2:
-            raise ComputeError(f"shape {shape.name!r}: two-vertex shapes (rounded segments) "
-                               "are not supported by the BEM")
-        else:
-            geom = Spheropolygon(shape.vertices, shape.sphero_radius)
+        try:
+            geom = boundary_of(shape, disk_elements=int(disk_elements))
+        except ValueError as exc:
+            raise ComputeError(f"shape {shape.name!r}: {one_line(exc)}") from None
         self.geometry = geom
         kwargs = dict(shear_modulus=float(shear_modulus), poisson=float(poisson),
                       element_length=element_length, plane=plane,
@@ -263,14 +261,11 @@ class ShapeOperator:
         c = d.contacts
         P = d.particles
         # the transform of ContactDump.local_frame, per contact (the same operations)
-        th = P["theta"][rows]
-        co = np.array([math.cos(t) for t in th.tolist()])[part]
-        si = np.array([math.sin(t) for t in th.tolist()])[part]
-        dx = c["px"][idx] - P["x"][rows][part]
-        dy = c["py"][idx] - P["y"][rows][part]
-        fx, fy = c["fx"][idx], c["fy"][idx]
-        pts = np.column_stack([co * dx + si * dy, -si * dx + co * dy])
-        frc = np.column_stack([co * fx + si * fy, -si * fx + co * fy]) / float(thickness)
+        pts, frc = to_local(np.column_stack([c["px"][idx], c["py"][idx]]),
+                            np.column_stack([c["fx"][idx], c["fy"][idx]]),
+                            np.column_stack([P["x"][rows][part], P["y"][rows][part]]),
+                            P["theta"][rows][part])
+        frc = frc / float(thickness)
         sigma, infos = self.solver.stress_many(
             self.points, forces=frc, at=pts, roles=list(c["role"][idx]),
             vertices=np.asarray(c["vertex"][idx]), edges=np.asarray(c["edge"][idx]),

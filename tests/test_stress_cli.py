@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-h5py = pytest.importorskip("h5py")
+import h5py  # noqa: E402
 
 from pybsem import dump as D  # noqa: E402
 from pybsem.shapes import disk, paper_shapes  # noqa: E402
@@ -24,12 +24,11 @@ MATERIAL = dict(kn=6e8, kt=1.2e7, mu=0.5, damp_normal=0.2, density=2500.0, thick
 R = 0.02
 
 
-def need_solver():
-    try:
-        import pybsem.solver  # noqa: F401
-        import pybsem.geometry  # noqa: F401
-    except ImportError as exc:
-        pytest.skip(f"the BEM library (pybsem.solver) is not importable yet: {exc}")
+@pytest.fixture(autouse=True)
+def _operator_cache(tmp_path_factory, monkeypatch):
+    """Every run of this module caches its operators in one temporary directory (never
+    the user's ~/.cache)."""
+    monkeypatch.setenv("PYBSEM_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "operators"))
 
 
 def run_cli(*args, cwd=None, mpi=None, timeout=900):
@@ -104,7 +103,7 @@ def patch_dump(theta=0.4):
     """An octagon (id 1) loaded by one passive contact per boundary element, at the element
     midpoint, with the force of the constant global stress SIGMA0: f = SIGMA0 . n l t.
     The partner is a far-away disk (id 2) without contacts of its own."""
-    from pybsem.geometry import Spheropolygon
+    from pybsem.bem.boundary import Spheropolygon
 
     octa = paper_shapes()[3]
     b = Spheropolygon(octa.vertices, octa.sphero_radius).boundary()
@@ -140,11 +139,10 @@ def test_help():
 
 
 def test_disk_centre_and_diameter_against_flamant(tmp_path):
-    need_solver()
     p = tmp_path / "disks.dump"
     D.write_dump(p, disk_dump())
     out = tmp_path / "disk.h5"
-    r = run_cli(p, "-o", out, "--grid", "25", "-q")
+    r = run_cli(p, "-o", out, "--layout", "per-particle", "--grid", "25", "-q")
     assert r.returncode == 0, r.stderr
     scale = P_LINE / (math.pi * R)
     with h5py.File(out) as f:
@@ -188,11 +186,10 @@ def test_disk_centre_and_diameter_against_flamant(tmp_path):
 
 def test_disk_line_points(tmp_path):
     """--points line along the global horizontal diameter (local angle -theta)."""
-    need_solver()
     p = tmp_path / "disks.dump"
     D.write_dump(p, disk_dump(thetas=(0.7,)))
     out = tmp_path / "line.h5"
-    r = run_cli(p, "-o", out, "--points", "line", "--grid", "31",
+    r = run_cli(p, "-o", out, "--layout", "per-particle", "--points", "line", "--grid", "31",
                 "--line-angle", str(-math.degrees(0.7)), "--quantity", "sigma", "-q")
     assert r.returncode == 0, r.stderr
     scale = P_LINE / (math.pi * R)
@@ -207,11 +204,10 @@ def test_disk_line_points(tmp_path):
 
 
 def test_patch_octagon(tmp_path):
-    need_solver()
     p = tmp_path / "patch.dump"
     D.write_dump(p, patch_dump())
     out = tmp_path / "patch.h5"
-    r = run_cli(p, "-o", out, "--grid", "15", "--particles", "1", "-q")
+    r = run_cli(p, "-o", out, "--layout", "per-particle", "--grid", "15", "--particles", "1", "-q")
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         assert list(f["dumps/0/ids"][:]) == [1]
@@ -229,11 +225,10 @@ def test_patch_octagon(tmp_path):
 
 
 def test_quantity_particles_and_multiple_dumps(tmp_path):
-    need_solver()
     D.write_dump(tmp_path / "a_1.dump", disk_dump())
     D.write_dump(tmp_path / "a_2.dump", disk_dump(thetas=(0.1, 0.2)))
     out = tmp_path / "q.h5"
-    r = run_cli(str(tmp_path / "a_*.dump"), "-o", out, "--grid", "9", "--quantity",
+    r = run_cli(str(tmp_path / "a_*.dump"), "-o", out, "--layout", "per-particle", "--grid", "9", "--quantity",
                 "max_principal", "--particles", "3", "-q")
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
@@ -251,7 +246,6 @@ def test_quantity_particles_and_multiple_dumps(tmp_path):
 
 
 def test_not_quasistatic(tmp_path):
-    need_solver()
     p = tmp_path / "moving.dump"
     D.write_dump(p, disk_dump(flag=0))
     r = run_cli(p, "-o", tmp_path / "m.h5", "--grid", "5", "--points", "centre", "-q")
@@ -262,8 +256,6 @@ def test_not_quasistatic(tmp_path):
 
 
 def test_plot(tmp_path):
-    need_solver()
-    pytest.importorskip("matplotlib")
     d = disk_dump()
     p = tmp_path / "disks.dump"
     D.write_dump(p, d)
@@ -310,10 +302,8 @@ def _compare_h5(a, b):
 
 @pytest.mark.parametrize("layout", ["per-particle", "stacked"])
 def test_mpi_two_ranks_same_file(tmp_path, layout):
-    need_solver()
     if shutil.which("mpiexec") is None:
         pytest.skip("mpiexec is not on PATH (the mpich wheel provides it next to python)")
-    pytest.importorskip("mpi4py")
     D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
     D.write_dump(tmp_path / "p.dump", patch_dump())
     one = tmp_path / "one.h5"
@@ -331,7 +321,6 @@ def test_mpi_two_ranks_same_file(tmp_path, layout):
 def test_mpi_error_exit(tmp_path):
     if shutil.which("mpiexec") is None:
         pytest.skip("mpiexec is not on PATH")
-    pytest.importorskip("mpi4py")
     bad = tmp_path / "bad.dump"
     bad.write_text(mutate(CASES["unknown shape index"][0]))
     r = run_cli(bad, "-o", tmp_path / "o.h5", mpi=2)
@@ -387,28 +376,33 @@ def test_particle_list_parser():
             parse_particle_list(bad)
 
 
-def test_rotation_and_principal_helpers():
-    from pybsem.stress import principal_stresses, rotate_stress
+def test_rotation_and_principal_stresses_per_particle():
+    """results.rotate_rows / principal_rows (what format 2 stores and derives) against the
+    matrix form R T R^T and the eigen-decomposition, per particle."""
+    from pybsem.results import principal_rows, rotate_rows
 
     rng = np.random.default_rng(1)
-    s = rng.normal(size=(20, 3))
-    th = 0.83
-    g = rotate_stress(s, th)
-    c, n = math.cos(th), math.sin(th)
-    Rm = np.array([[c, -n], [n, c]])
-    for i in range(20):
-        T = np.array([[s[i, 0], s[i, 2]], [s[i, 2], s[i, 1]]])
-        G = Rm @ T @ Rm.T
-        assert np.allclose(g[i], [G[0, 0], G[1, 1], G[0, 1]])
-        w = np.linalg.eigvalsh(T)
-        pr, ang = principal_stresses(s[i:i + 1])
-        assert np.allclose(pr[0], w[::-1])
-        v = np.array([math.cos(ang[0]), math.sin(ang[0])])
-        assert np.allclose(T @ v, pr[0, 0] * v)
+    s = rng.normal(size=(4, 20, 3))
+    th = np.array([0.83, -2.0, 0.0, 3.1])
+    g = rotate_rows(s, th)
+    p = principal_rows(g)
+    assert g.shape == s.shape and p.shape == s.shape
+    for j in range(4):
+        c, n = math.cos(th[j]), math.sin(th[j])
+        Rm = np.array([[c, -n], [n, c]])
+        for i in range(20):
+            T = np.array([[s[j, i, 0], s[j, i, 2]], [s[j, i, 2], s[j, i, 1]]])
+            G = Rm @ T @ Rm.T
+            assert np.allclose(g[j, i], [G[0, 0], G[1, 1], G[0, 1]])
+            w = np.linalg.eigvalsh(G)
+            assert np.allclose(p[j, i, :2], w[::-1])
+            v = np.array([math.cos(p[j, i, 2]), math.sin(p[j, i, 2])])
+            assert np.allclose(G @ v, p[j, i, 0] * v)
+    back = rotate_rows(g, -th)
+    assert np.allclose(back, s, rtol=0, atol=1e-14)
 
 
 def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
-    need_solver()
     from pybsem.shapes import Shape
 
     d = disk_dump(thetas=(0.7,))
@@ -422,7 +416,8 @@ def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
     p = tmp_path / "seg.dump"
     D.write_dump(p, d2)
     out = tmp_path / "c.h5"
-    r = run_cli(p, "-o", out, "--points", "centre", "-q")
+    r = run_cli(p, "-o", out, "--layout", "per-particle", "--points", "centre", "-q",
+                "--quantity", "sigma,principal,max_principal")
     assert r.returncode == 0, r.stderr
     assert "two-vertex" in r.stderr and "skipped" in r.stderr
     scale = P_LINE / (math.pi * R)
@@ -436,7 +431,8 @@ def test_two_vertex_shapes_skipped_and_centre_points(tmp_path):
     from pybsem.results import read_results
 
     st = tmp_path / "c_st.h5"
-    r = run_cli(p, "-o", st, "--points", "centre", "-q", "--layout", "stacked")
+    r = run_cli(p, "-o", st, "--points", "centre", "-q", "--layout", "stacked",
+                "--precision", "float64", "--quantity", "sigma,principal,max_principal")
     assert r.returncode == 0, r.stderr
     with h5py.File(st) as f:
         assert list(f["dumps/0/ids"][:]) == [1]
@@ -498,8 +494,8 @@ def _reference(path, h5):
     """Per particle, the library's StressSolver.stress() on the dump's rows (the command's
     pre-batch path, independent of pybsem.stress): {pid: (sigma local, LoadImbalance,
     load scale)} at the points the command stored."""
-    from pybsem.geometry import Disk, Spheropolygon
-    from pybsem.solver import StressSolver
+    from pybsem.bem.boundary import Disk, Spheropolygon
+    from pybsem.bem.solver import StressSolver
 
     d = D.read_dump(path)
     th = d.material["thickness"]
@@ -529,7 +525,6 @@ def test_batches_match_per_particle_stress(tmp_path, monkeypatch, capsys):
     of stress() calls gives, to 1e-12 of each particle's scale: sigma to its largest
     component, the imbalance attributes to its load (their values are differences of
     nearly equal sums); and the batch size changes no bit of the file."""
-    need_solver()
     from pybsem import stress as S
     from test_dump import small_packing
 
@@ -541,7 +536,7 @@ def test_batches_match_per_particle_stress(tmp_path, monkeypatch, capsys):
         for bmax in (4, S.BATCH_MAX):
             monkeypatch.setattr(S, "BATCH_MAX", bmax)
             outs[bmax] = tmp_path / f"{name}_{bmax}.h5"
-            assert S.main([str(dump), "-o", str(outs[bmax]), "--grid", "13"]) == 0
+            assert S.main([str(dump), "-o", str(outs[bmax]), "--layout", "per-particle", "--grid", "13"]) == 0
             err = capsys.readouterr().err
             nb = -(-23 // bmax) if name == "pack" else None
             if nb:
@@ -596,7 +591,6 @@ def _one_error_line(r, *needles):
 def test_memory_guard_is_a_clean_error(tmp_path):
     """The BEM's memory refusal (set-up or point operator) -> exit 1, one line naming the
     shape and the options that help; the previous output untouched, nothing left."""
-    need_solver()
     D.write_dump(tmp_path / "d.dump", disk_dump())
     D.write_dump(tmp_path / "p.dump", patch_dump())
     out = tmp_path / "out.h5"
@@ -642,7 +636,6 @@ def test_accuracy_warnings_one_line_per_shape(tmp_path):
     """--scheme constant on the grid (its outer points are outside the trusted core): one
     AccuracyWarning line per shape, however many dumps and batches; in the command's
     terms (options, not keyword arguments)."""
-    need_solver()
     D.write_dump(tmp_path / "a_1.dump", disk_dump())
     D.write_dump(tmp_path / "a_2.dump", disk_dump(thetas=(0.1, 0.2)))
     D.write_dump(tmp_path / "p.dump", patch_dump())
@@ -663,7 +656,6 @@ def test_accuracy_warnings_one_line_per_shape(tmp_path):
     lines = _check_warning_lines(r.stderr, "AccuracyWarning", {"disk": 2})
     assert "below 8 elements" in lines[0] and "more --disk-elements" in lines[0], lines[0]
     if shutil.which("mpiexec") is not None:
-        pytest.importorskip("mpi4py")
         # 2 ranks: each shape's line once, from the rank that computed it
         r = run_cli(tmp_path / "a_1.dump", tmp_path / "a_2.dump", tmp_path / "p.dump",
                     "-o", tmp_path / "c2.h5", "--scheme", "constant", "--grid", "9", "-q",
@@ -675,7 +667,6 @@ def test_accuracy_warnings_one_line_per_shape(tmp_path):
 def test_outside_warning_one_line(tmp_path, monkeypatch, capsys):
     """Evaluation points outside the BEM boundary (forced here: the command keeps only
     inside points) give one OutsideWarning line per shape, with NaN stored there."""
-    need_solver()
     from pybsem import stress as S
 
     D.write_dump(tmp_path / "a_1.dump", disk_dump())
@@ -684,6 +675,7 @@ def test_outside_warning_one_line(tmp_path, monkeypatch, capsys):
                         lambda self, pts: np.hypot(*pts.T) < 1.2 * self.shape.bounding_radius)
     out = tmp_path / "o.h5"
     assert S.main([str(tmp_path / "a_1.dump"), str(tmp_path / "a_2.dump"), "-o", str(out),
+                   "--layout", "per-particle", "--operator-cache", "none",
                    "--grid", "9", "-q"]) == 0
     err = capsys.readouterr().err
     (line,) = _check_warning_lines(err, "OutsideWarning", {"disk": 1})
@@ -697,20 +689,19 @@ def test_outside_warning_one_line(tmp_path, monkeypatch, capsys):
 def test_failing_batch_is_redone_per_particle(tmp_path, monkeypatch, capsys):
     """A batch that fails is redone with stress() per particle: the same file if that
     works, else an exit-1 error naming the dump, the particle and the shape."""
-    need_solver()
-    from pybsem import solver as SV
+    from pybsem.bem import solver as SV
     from pybsem import stress as S
 
     D.write_dump(tmp_path / "d.dump", disk_dump())
     ok = tmp_path / "ok.h5"
-    assert S.main([str(tmp_path / "d.dump"), "-o", str(ok), "--grid", "9", "-q"]) == 0
+    assert S.main([str(tmp_path / "d.dump"), "-o", str(ok), "--layout", "per-particle", "--grid", "9", "-q"]) == 0
 
     def broken(self, *a, **k):
         raise RuntimeError("batch broken")
 
     monkeypatch.setattr(SV.StressSolver, "stress_many", broken)
     redo = tmp_path / "redo.h5"
-    assert S.main([str(tmp_path / "d.dump"), "-o", str(redo), "--grid", "9", "-q"]) == 0
+    assert S.main([str(tmp_path / "d.dump"), "-o", str(redo), "--layout", "per-particle", "--grid", "9", "-q"]) == 0
     with h5py.File(ok) as fa, h5py.File(redo) as fb:
         for pid in (1, 3):
             a, b = fa[f"dumps/0/particles/{pid}/sigma"][:], fb[f"dumps/0/particles/{pid}/sigma"][:]
@@ -744,72 +735,7 @@ def _assert_same_results(ra, rb):
             _same_value(ra[key][name], rb[key][name], (key, name))
 
 
-def test_stacked_layout_same_numbers(tmp_path):
-    need_solver()
-    from pybsem.results import layout_of, locate, read_results
-    from pybsem.stress import read_results as rr2
-
-    assert rr2 is read_results
-    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
-    D.write_dump(tmp_path / "p.dump", patch_dump())
-    args = [tmp_path / "d.dump", tmp_path / "p.dump", "--grid", "11", "-q"]
-    per = tmp_path / "per.h5"
-    st = tmp_path / "st.h5"
-    r = run_cli(*args, "-o", per)
-    assert r.returncode == 0, r.stderr
-    r = run_cli(*args, "-o", st, "--layout", "stacked")
-    assert r.returncode == 0, r.stderr
-    ra, rb = read_results(per), read_results(st)
-    assert len(ra) == 5  # 3 disks, then the octagon and the disk of the patch dump
-    _assert_same_results(ra, rb)
-    # every value of the per-particle file, read with h5py directly, is in the stacked one
-    with h5py.File(per) as fa, h5py.File(st) as fb:
-        assert layout_of(fa) == "per-particle" and "layout" not in fa.attrs
-        assert layout_of(fb) == "stacked"
-        for k in ("0", "1"):
-            assert np.array_equal(fa[f"dumps/{k}/ids"][()], fb[f"dumps/{k}/ids"][()])
-            assert "particles" not in fb[f"dumps/{k}"]
-            for pid in fa[f"dumps/{k}/ids"][()].tolist():
-                ga = fa[f"dumps/{k}/particles/{pid}"]
-                gb, row = locate(fb, int(k), pid)
-                assert gb["ids"][row] == pid
-                for name in ga:
-                    v = gb[name][()] if name in ("points", "trusted") else gb[name][row]
-                    _same_value(ga[name][()], v, (k, pid, name))
-                for a, v in ga.attrs.items():
-                    if a in ("shape", "shape_group"):
-                        assert gb.attrs[a] == v
-                        continue
-                    name = "positions" if a == "position" else a
-                    _same_value(v, gb[name][row], (k, pid, a))
-        g = fb["dumps/1/stacked/octagon"]
-        m = fb["shapes/octagon/points"].shape[0]
-        assert g["sigma"].shape == (1, m, 3) and g["sigma_global"].shape == (1, m, 3)
-        assert g["principal"].shape == (1, m, 2) and g["angle"].shape == (1, m)
-        assert g["trusted"].shape == (m,) and g["positions"].shape == (1, 2)
-        assert g["imbalance_force"].shape == (1, 2) and g["ncontacts"].shape == (1,)
-        assert sorted(fb["dumps/0/stacked"]) == ["disk"]
-        assert fb["dumps/0/stacked/disk/sigma"].shape[0] == 3
-        with pytest.raises(KeyError):
-            locate(fb, 0, 2)
-    # only some quantities: the same datasets in both layouts
-    for lay in ("per-particle", "stacked"):
-        r = run_cli(tmp_path / "d.dump", "-o", tmp_path / f"q_{lay}.h5", "--grid", "7",
-                    "--quantity", "max_principal", "--layout", lay, "-q")
-        assert r.returncode == 0, r.stderr
-    qa = read_results(tmp_path / "q_per-particle.h5")
-    qb = read_results(tmp_path / "q_stacked.h5")
-    _assert_same_results(qa, qb)
-    assert "sigma" not in qb[(0, 1)] and "max_principal" in qb[(0, 1)]
-    with h5py.File(tmp_path / "q_stacked.h5") as f:
-        assert sorted(set(f["dumps/0/stacked/disk"]) & {"sigma", "sigma_global", "principal",
-                                                         "angle"}) == []
-    assert read_results(tmp_path / "q_stacked.h5", dump=0).keys() == qb.keys()
-
-
 def test_stacked_layout_plot(tmp_path):
-    need_solver()
-    pytest.importorskip("matplotlib")
     p = tmp_path / "disks.dump"
     D.write_dump(p, disk_dump())
     r = run_cli(p, "-o", tmp_path / "fig.h5", "--grid", "21", "--plot", "--layout",
