@@ -15,6 +15,20 @@ from pybsem.shapes import read_shape_file
 RHO, RHO_FRAG = 1000.0, 1003.5
 
 
+@pytest.fixture(scope="session")
+def plugin_adds_shapes(lmp, tmp_path_factory):
+    """Skip when the plugin under test predates fix_modify add_shape (a build older than
+    this test: rebuild it, or set BSEM_PLUGIN to a current build)."""
+    d = tmp_path_factory.mktemp("probe")
+    write_shapes(d)
+    res = lmp.run(header((0.0, 0.2, 0.0, 0.2)) + particles([(0.05, 0.05, OCTAGON, 0.1)], RHO)
+                  + "fix_modify shapes add_shape probe sphero_radius 0.001 vertices 1 0 0\n", d)
+    if res.returncode != 0 and "does not support fix_modify add_shape" in res.output:
+        pytest.skip(f"the plugin under test ({lmp.plugin}) has no fix_modify add_shape: "
+                    "it was built before it; rebuild it or set BSEM_PLUGIN")
+    res.check()
+
+
 def fragment(tmp_path):
     """A half of the test octagon (the splitter's plus fragment)."""
     octagon = read_shape_file(write_shapes(tmp_path))[OCTAGON - 1]
@@ -58,7 +72,7 @@ def printed(output, key):
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])
-def test_shape_added_at_run_time_survives_restart(lmp, tmp_path, nprocs):
+def test_shape_added_at_run_time_survives_restart(lmp, tmp_path, nprocs, plugin_adds_shapes):
     write_shapes(tmp_path)
     frag = fragment(tmp_path)
     out1 = lmp.run(first_run(tmp_path, frag), tmp_path, nprocs=nprocs).check().output
@@ -74,7 +88,7 @@ def test_shape_added_at_run_time_survives_restart(lmp, tmp_path, nprocs):
     assert printed(out2, "X4")[0] == pytest.approx(0.13 + 0.01 * 100 * 1e-6, rel=1e-9)
 
 
-def test_restart_with_another_shape_file_is_an_error(lmp, tmp_path):
+def test_restart_with_another_shape_file_is_an_error(lmp, tmp_path, plugin_adds_shapes):
     write_shapes(tmp_path)
     lmp.run(first_run(tmp_path, fragment(tmp_path)), tmp_path).check()
     text = (tmp_path / "shapes.txt").read_text()
@@ -99,7 +113,7 @@ def test_restart_with_another_shape_file_is_an_error(lmp, tmp_path):
     ("fix_modify shapes add_shape t+1 sphero_radius 0.001 vertices 1 0 0",
      "invalid shape name t+1"),
 ])
-def test_bad_add_shape(lmp, tmp_path, command, message):
+def test_bad_add_shape(lmp, tmp_path, command, message, plugin_adds_shapes):
     write_shapes(tmp_path)
     res = lmp.run(header((0.0, 0.2, 0.0, 0.2)) + particles([(0.05, 0.05, OCTAGON, 0.1)], RHO)
                   + command + "\n", tmp_path)

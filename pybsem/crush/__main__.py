@@ -1,0 +1,229 @@
+"""python -m pybsem.crush: crushing tests driven through LAMMPS (docs/breakage.md).
+
+Implemented: ``--single``, the single-particle test of :mod:`pybsem.crush.single`, for one
+particle or many (``--n``, strengths from a Weibull distribution or one deterministic
+strength). The packing mode (a LAMMPS input with walls and a bar) is not implemented yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._files import atomic_write_text
+from ..breakage.criteria import CRITERIA
+from ..breakage.weibull import Deterministic, Weibull, fit_modulus
+
+PROG = "python -m pybsem.crush"
+
+COLUMNS = ["particle", "strength", "broke", "level", "brazilian_stress", "bar_reaction",
+           "criterion", "criterion_value", "crack_x", "crack_y", "normal_x", "normal_y",
+           "area_parent", "area_minus", "area_plus", "density_factor", "mass_before",
+           "mass_after", "n_atoms_after", "screened_levels"]
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description=(
+            "Single-particle crushing test (docs/breakage.md): a disk of diameter D on a "
+            "fixed floor under a force-driven bar. Load levels raise the bar force so that "
+            "the Brazilian stress 2F/(pi D t) grows by --stress-step per level; at each "
+            "level the DEM (LAMMPS with the pybsem plugin) runs to the quasi-static "
+            "criteria and the criterion is compared with the particle's strength. The "
+            "first level that reaches it breaks the disk along the criterion's crack into "
+            "two fragments (mass conserved), after the specimen is unloaded. With --n N, N "
+            "particles are tested one after the other, each with its own strength."),
+        epilog=(
+            "outputs in --out DIR: breakage.csv (one row per particle: strength, breaking "
+            "level, Brazilian stress, criterion value, crack point and normal in the "
+            "particle's frame, fragment areas, masses before and after the split), "
+            "summary.json (counts; with --n >= 3 the Weibull modulus fitted to the "
+            "breaking stresses), crush.log (the progress lines), particle_NNNN/ (the "
+            "LAMMPS log and contact dumps of each test), survival.png with --plot.\n\n"
+            "examples:\n"
+            f"  {PROG} --single --diameter 0.04 --strength 1e6 --out out/crush1\n"
+            f"  {PROG} --single --diameter 0.04 --n 200 --weibull-m 3 --sigma0 1e6 "
+            "--d0 0.04 --seed 1 --criterion average --plot"),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--single", action="store_true", required=True,
+                   help="the single-particle test (required: the packing mode is not "
+                        "implemented yet)")
+    p.add_argument("--diameter", type=float, default=0.04, help="disk diameter D (m, default 0.04)")
+    p.add_argument("--n", type=int, default=1, help="number of particles tested (default 1)")
+    g = p.add_argument_group("strength (one of)")
+    g.add_argument("--strength", type=float,
+                   help="deterministic strength S (Pa) of every particle")
+    g.add_argument("--weibull-m", type=float, help="Weibull modulus m (> 0)")
+    g.add_argument("--sigma0", type=float, help="Weibull strength at the reference size (Pa)")
+    g.add_argument("--d0", type=float, help="reference diameter d0 (m)")
+    g.add_argument("--seed", type=int, default=1, help="random seed of the strengths (default 1)")
+    p.add_argument("--criterion", choices=CRITERIA, default="bem",
+                   help="breakage criterion (docs/breakage.md 2; default bem)")
+    p.add_argument("--stress-step", type=float,
+                   help="Brazilian stress added per load level (Pa; default: S/50, or "
+                        "sigma_37(D)/50 for Weibull strengths)")
+    p.add_argument("--max-levels", type=int, default=200,
+                   help="load levels before a particle counts as unbroken (default 200)")
+    p.add_argument("--thickness", type=float, default=1.0, help="thickness t (m, default 1)")
+    p.add_argument("--density", type=float, default=2500.0, help="density (kg/m^3, default 2500)")
+    p.add_argument("--kn", type=float, default=6.0e8, help="normal stiffness (N/m, default 6e8)")
+    p.add_argument("--kt", type=float, default=1.2e7, help="tangential stiffness (N/m, default 1.2e7)")
+    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--out", default="out/crush", help="output directory (default out/crush)")
+    p.add_argument("--plot", action="store_true",
+                   help="also write survival.png: the fraction of particles unbroken against "
+                        "the Brazilian stress, with the Weibull P_s of the given parameters")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on the terminal")
+    return p
+
+
+def _strength_model(p, a):
+    weib = (a.weibull_m, a.sigma0, a.d0)
+    if a.strength is not None:
+        if any(v is not None for v in weib):
+            p.error("give either --strength or --weibull-m/--sigma0/--d0, not both")
+        try:
+            return Deterministic(a.strength)
+        except ValueError as exc:
+            p.error(f"--{exc}")
+    if any(v is None for v in weib):
+        p.error("a strength is needed: --strength S, or all of --weibull-m, --sigma0, --d0")
+    try:
+        return Weibull(*weib)
+    except ValueError as exc:
+        p.error(str(exc).replace("Weibull modulus m", "--weibull-m")
+                .replace("reference diameter d0", "--d0").replace("sigma0", "--sigma0"))
+
+
+def _check(p, a):
+    for name in ("diameter", "thickness", "density", "kn", "kt"):
+        v = getattr(a, name)
+        if not (math.isfinite(v) and v > 0):
+            p.error(f"--{name} must be > 0, got {v!r}")
+    if a.n < 1:
+        p.error(f"--n must be >= 1, got {a.n}")
+    if a.max_levels < 1:
+        p.error(f"--max-levels must be >= 1, got {a.max_levels}")
+    if a.stress_step is not None and not (math.isfinite(a.stress_step) and a.stress_step > 0):
+        p.error(f"--stress-step must be > 0, got {a.stress_step!r}")
+    if not a.mu >= 0:
+        p.error(f"--mu must be >= 0, got {a.mu!r}")
+
+
+def _row(k, r, criterion):
+    return [k, r.strength, int(r.broke), r.level, r.brazilian, r.reaction, criterion, r.value,
+            *r.crack_point, *r.crack_normal, *r.areas, r.density_factor, *r.masses,
+            r.n_atoms, r.screened]
+
+
+def _csv(rows):
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for row in rows:
+        w.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in row])
+    return buf.getvalue()
+
+
+def _summary(a, model, results):
+    broken = [r for r in results if r.broke]
+    out = {"particles": len(results), "broken": len(broken), "criterion": a.criterion,
+           "diameter": a.diameter, "thickness": a.thickness,
+           "strength": ({"deterministic": model.strength} if isinstance(model, Deterministic)
+                        else {"weibull_m": model.m, "sigma0": model.sigma0, "d0": model.d0,
+                              "seed": a.seed}),
+           "screened_levels": int(sum(r.screened for r in results)),
+           "max_mass_change": max((abs(r.masses[1] - r.masses[0]) / r.masses[0]
+                                   for r in broken), default=0.0)}
+    stresses = np.array([r.brazilian for r in broken])
+    if len(broken) >= 3 and np.unique(stresses).size > 1:
+        m, sig_e = fit_modulus(stresses, "mle")
+        out["fit"] = {"method": "mle", "m": m, "sigma_e": sig_e,
+                      "note": "fitted to the breaking levels' Brazilian stresses"}
+    return out
+
+
+def _plot(path, a, model, results):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = np.sort([r.brazilian for r in results if r.broke])
+    n = len(results)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    if s.size:
+        ax.step(np.concatenate([[0.0], s]), 1.0 - np.arange(s.size + 1) / n, where="post",
+                label=f"test ({n} particles, {a.criterion})")
+        sig = np.linspace(0.0, 1.1 * s.max(), 200)
+        area = math.pi * a.diameter ** 2 / 4
+        ax.plot(sig, model.survival(sig, area), "--", label="model P_s")
+    ax.set_xlabel("Brazilian stress 2F/(pi d t) (Pa)")
+    ax.set_ylabel("survival probability")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = _parser()
+    a = p.parse_args(argv)
+    _check(p, a)
+    model = _strength_model(p, a)
+    from .single import SingleSetup, disk_solver, run_single
+
+    area = math.pi * a.diameter ** 2 / 4
+    strengths = model.sample(np.full(a.n, area), np.random.default_rng(a.seed))
+    ref = model.strength if isinstance(model, Deterministic) else float(model.sigma_37(a.diameter))
+    setup = SingleSetup(a.diameter, a.stress_step or ref / 50.0, a.criterion, a.max_levels,
+                        a.thickness, a.density, a.kn, a.kt, a.mu)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_lines = []
+
+    def say(msg):
+        log_lines.append(msg)
+        if not a.quiet:
+            print(msg, flush=True)
+
+    bem = disk_solver(setup) if a.criterion == "bem" else None
+    results = []
+    t0 = time.perf_counter()
+    for k, S in enumerate(strengths, start=1):
+        work = out / f"particle_{k:04d}"
+        work.mkdir(exist_ok=True)
+        r = run_single(setup, float(S), work, log=str(work / "log.lammps"), bem=bem)
+        results.append(r)
+        state = (f"broke at level {r.level} (2F/(pi d t) = {r.brazilian:.6g} Pa, "
+                 f"{a.criterion} {r.value:.6g} Pa), fragments {r.areas[1]:.6g} + "
+                 f"{r.areas[2]:.6g} m^2" if r.broke else f"unbroken after {r.levels_run} levels")
+        say(f"particle {k}/{a.n}: strength {S:.6g} Pa: {state}; screened {r.screened} "
+            f"levels; {time.perf_counter() - t0:.1f} s")
+    summary = _summary(a, model, results)
+    atomic_write_text(out / "breakage.csv", _csv([_row(k, r, a.criterion)
+                                                   for k, r in enumerate(results, start=1)]))
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    if "fit" in summary:
+        say(f"Weibull fit of the breaking stresses: m = {summary['fit']['m']:.4g}, "
+            f"sigma_e = {summary['fit']['sigma_e']:.6g} Pa")
+    say(f"{summary['broken']} of {summary['particles']} particles broke; wrote "
+        f"{out / 'breakage.csv'}, {out / 'summary.json'}")
+    if a.plot:
+        _plot(out / "survival.png", a, model, results)
+        say(f"wrote {out / 'survival.png'}")
+    atomic_write_text(out / "crush.log", "\n".join(log_lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
