@@ -63,10 +63,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
+sys.path.insert(0, str(HERE))         # its figures: single_particle_figures.py
 
 import pybsem  # noqa: E402
 from pybsem.bem import boundary_of  # noqa: E402
 from pybsem.shapes import ellipse_polygon  # noqa: E402
+from single_particle_figures import make_figures  # noqa: E402
 
 R = 0.1                  # m, the circle's radius (paper section 3.3.1)
 AREA = math.pi * R * R   # every particle's area
@@ -460,182 +462,6 @@ def study_average(cfg, get, res, figs):
 
 
 # --------------------------------------------------------------------------------------
-# figures
-# --------------------------------------------------------------------------------------
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _outline(ax, p):
-    n = np.vstack([p.nodes, p.nodes[:1]])
-    ax.plot(n[:, 0], n[:, 1], "k-", lw=0.6)
-
-
-def _arrows(ax, p, load, scale):
-    """One arrow per contact, ending at the contact point, length ~ |f| / F."""
-    for c, f in load["contacts"]:
-        ax.annotate("", xy=c, xytext=c - scale * f / F,
-                    arrowprops=dict(arrowstyle="->", color="r", lw=1.2))
-
-
-def plot_fields(path, rows, title):
-    """rows: [(label, particle, sigma, load)] -> a grid of sigma_xx, tau_xy, sigma_yy."""
-    plt = _plt()
-    comps = [(0, r"$\sigma_{xx}$"), (2, r"$\tau_{xy}$"), (1, r"$\sigma_{yy}$")]
-    p0 = rows[0][1]
-    aspect = p0.ymax / p0.xmax
-    fig, axes = plt.subplots(len(rows), 3, figsize=(11, 0.4 + 3.6 * len(rows) * max(aspect, 0.45)),
-                             squeeze=False)
-    for i, (label, p, sigma, load) in enumerate(rows):
-        for j, (c, name) in enumerate(comps):
-            ax = axes[i, j]
-            Z = p.field(sigma[:, c]) * MPA
-            v = Z[np.isfinite(Z)]
-            lo, hi = np.percentile(v, [1, 99])
-            im = ax.pcolormesh(p.gx, p.gy, Z, shading="nearest", cmap="turbo", vmin=lo, vmax=hi)
-            _outline(ax, p)
-            if load is not None:
-                _arrows(ax, p, load, 0.25 * p.ymax)
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            fig.colorbar(im, ax=ax, shrink=0.8, label="MPa")
-            if i == 0:
-                ax.set_title(name)
-            if j == 0:
-                ax.set_ylabel(label)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def make_figures(cfg, res, store, out):
-    plt = _plt()
-    written = []
-    if "ar" in res or "position" in res:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        ax = axes[0]
-        if "ar" in res:
-            rows = res["ar"]["rows"]
-            ar = np.array([r["AR"] for r in rows])
-            sm = np.array([r["max_tension_MPa"] for r in rows])
-            ax.plot(ar, sm, "o", label="BEM: max $\\sigma_1$")
-            xx = np.linspace(ar.min(), ar.max(), 100)
-            ax.plot(xx, np.polyval(res["ar"]["poly2_coef_MPa"], xx), "-",
-                    label="2nd-order polynomial fit")
-            ax.plot(ar, [r["ref_2F_over_pi_d_MPa"] for r in rows], "k--", lw=0.8,
-                    label="$2F/(\\pi d)$, d = distance of the loads")
-            ax.set_xlabel("aspect ratio AR")
-            ax.set_ylabel("maximum tensile stress (MPa)")
-            ax.set_title("(a) aspect ratio, F = 2e5 N, equal area")
-            ax.legend(fontsize=8)
-        else:
-            ax.axis("off")
-        ax = axes[1]
-        if "position" in res:
-            pr = res["position"]["rows"]
-            ax.plot([r["x_over_b"] for r in pr], [r["max_tension_MPa"] for r in pr], "o-")
-            for r in pr:
-                ax.annotate(f"{r['position']}, d={100 * r['d_m']:.1f} cm",
-                            (r["x_over_b"], r["max_tension_MPa"]), fontsize=8,
-                            textcoords="offset points", xytext=(4, -10))
-            ax.set_xlabel("loading position x / b (AR = 2)")
-            ax.set_ylabel("maximum tensile stress (MPa)")
-            ax.set_title("(b) loading position")
-        else:
-            ax.axis("off")
-        fig.tight_layout()
-        fig.savefig(out / "fig10.png", dpi=110)
-        plt.close(fig)
-        written.append("fig10.png")
-    if "position" in store:
-        p, fields = store["position"]
-        plot_fields(out / "fig11.png", [(lab, p, s, ld) for lab, s, ld in fields],
-                    "AR = 2 ellipse, loading positions (MPa)")
-        written.append("fig11.png")
-    if "cn" in store:
-        cn = store["cn"]
-        # fig 12: the loading conditions at 30 deg (or the largest angle)
-        th_show = 30 if 30 in cfg.thetas else cfg.thetas[-1]
-        fig, axes = plt.subplots(2, 2, figsize=(8, 6))
-        for ax, key, lab in zip(axes.ravel(), [(1.0, 3), (2.0, 3), (1.0, 4), (2.0, 4)],
-                                "abcd"):
-            p, series = cn[key]
-            s = [x for x in series if x[0] == th_show][0]
-            _outline(ax, p)
-            _arrows(ax, p, s[3], 0.35 * p.ymax)
-            ax.set_aspect("equal")
-            ax.set_xlim(-p.xmax * 1.3, p.xmax * 1.3)
-            ax.set_ylim(-p.ymax * 1.6, p.ymax * 1.6)
-            ax.set_title(f"({lab}) CN = {key[1]}, theta = {th_show} deg", fontsize=9)
-            ax.set_xticks([])
-            ax.set_yticks([])
-        fig.suptitle("loading conditions (F = 2e5 N, Fy = -0.5F, Fx = +-0.5F tan theta)")
-        fig.tight_layout()
-        fig.savefig(out / "fig12.png", dpi=110)
-        plt.close(fig)
-        written.append("fig12.png")
-        for key, lab in zip([(1.0, 3), (2.0, 3), (1.0, 4), (2.0, 4)], "abcd"):
-            p, series = cn[key]
-            rows = [(f"{th:g} deg", p, s, ld) for th, _, s, ld in series if th > 0] or \
-                   [(f"{th:g} deg", p, s, ld) for th, _, s, ld in series]
-            plot_fields(out / f"fig13{lab}.png", rows,
-                        f"({lab}) {'circle' if key[0] == 1 else 'ellipse AR=2'}, CN = {key[1]} (MPa)")
-            written.append(f"fig13{lab}.png")
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for key, style in zip([(1.0, 3), (1.0, 4), (2.0, 3), (2.0, 4)], ["o-", "s-", "o--", "s--"]):
-            p, series = cn[key]
-            ax.plot([s[0] for s in series], [s[1] * MPA for s in series], style,
-                    label=f"{'circle' if key[0] == 1 else 'ellipse AR=2'}, CN = {key[1]}")
-        ax.set_xlabel("loading angle theta (deg)")
-        ax.set_ylabel("maximum tensile stress (MPa)")
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "fig14.png", dpi=110)
-        plt.close(fig)
-        written.append("fig14.png")
-    if "diameters" in store:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-        for ax, ar, lab in zip(axes, (1.0, 2.0), ("(a) circle", "(b) ellipse AR = 2")):
-            for phi, rr, s1 in store["diameters"][ar]:
-                ax.plot(rr, s1 * MPA, label=f"phi = {phi:g} deg")
-            ax.axhline(0, color="k", lw=0.5)
-            ax.set_xlabel(r"$r_\varphi / R$")
-            ax.set_title(lab + ", load along y")
-            ax.legend(fontsize=8)
-        axes[0].set_ylabel(r"maximum principal stress $\sigma_1$ (MPa)")
-        fig.tight_layout()
-        fig.savefig(out / "fig15.png", dpi=110)
-        plt.close(fig)
-        written.append("fig15.png")
-    if "average" in res:
-        rows = res["average"]["rows"]
-        fig, ax = plt.subplots(figsize=(9, 4))
-        x = np.arange(len(rows))
-        ax.bar(x - 0.3, [r["bem_max_sigma1_MPa"] for r in rows], 0.2, label="BEM max $\\sigma_1$")
-        ax.bar(x - 0.1, [r["avg_sigma1_MPa"] for r in rows], 0.2, label="average $\\sigma_1$")
-        ax.bar(x + 0.1, [r["avg_sigma2_MPa"] for r in rows], 0.2, label="average $\\sigma_2$")
-        ax.bar(x + 0.3, [r["bem_min_sigma2_MPa"] for r in rows], 0.2, label="BEM min $\\sigma_2$")
-        ax.set_xticks(x)
-        ax.set_xticklabels([r["case"] for r in rows], rotation=25, ha="right", fontsize=7)
-        ax.axhline(0, color="k", lw=0.5)
-        ax.set_ylabel("MPa")
-        ax.set_title("average stress tensor (1/A) sum x (x) f against the BEM field")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "average.png", dpi=110)
-        plt.close(fig)
-        written.append("average.png")
-    return written
-
-
-# --------------------------------------------------------------------------------------
 # table and claims
 # --------------------------------------------------------------------------------------
 
@@ -758,7 +584,7 @@ def main(argv=None):
         timing[f"study {part}"] = time.perf_counter() - t0
         print(f"[{part}] done in {timing[f'study {part}']:.1f} s", flush=True)
     t0 = time.perf_counter()
-    figs = make_figures(cfg, res, store, out)
+    figs = make_figures(cfg, res, store, out, F)
     timing["figures"] = time.perf_counter() - t0
     timing["total"] = time.perf_counter() - t_all
     particles = list(cache.values())

@@ -265,38 +265,8 @@ def montage(path, rows, title):
     return True
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--shapes", default=None, help=f"comma-separated [{','.join(SHAPES)}; "
-                                                   "--quick: disk,octagon]")
-    ap.add_argument("--seeds", default="12345", help="orientation seeds, comma-separated [12345]")
-    ap.add_argument("--nx", type=int, default=None, help="particles per layer [8; --quick 4]")
-    ap.add_argument("--grid", type=int, default=None,
-                    help="stress grid per particle (--grid of the stress command) [41; --quick 17]")
-    ap.add_argument("--out", default=str(HERE / "out" / "uniaxial_circularity"),
-                    help="output directory [examples/out/uniaxial_circularity]")
-    ap.add_argument("--no-field-figures", action="store_true",
-                    help="skip the packing stress fields (figures 16-18)")
-    ap.add_argument("--quick", action="store_true", help="reduced size (smoke test)")
-    args = ap.parse_args(argv)
-    shapes = (args.shapes or ("disk,octagon" if args.quick else ",".join(SHAPES))).split(",")
-    shapes = [s.strip() for s in shapes if s.strip()]
-    bad = [s for s in shapes if s not in SHAPES]
-    if bad:
-        ap.error(f"unknown shape(s) {bad}; choose from {SHAPES}")
-    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
-    nx = args.nx or (4 if args.quick else 8)
-    grid = args.grid or (17 if args.quick else 41)
-    out = Path(args.out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    t_all = time.perf_counter()
-
-    cr = circularities()
-    print("circularity CR = 4 pi A / B^2 (equal area 4 pi cm^2):")
-    for s in shapes:
-        print(f"  {s:10s} CR = {cr[s]:.4f}")
-
+def run_all(shapes, seeds, nx, grid, out, cr, field_figures):
+    """DEM, stress command and analysis of every shape and seed: one dict per run."""
     runs = []
     for shape in shapes:
         for k, seed in enumerate(seeds):
@@ -306,7 +276,7 @@ def main(argv=None):
                   f"simulated), quasi-static {dem['quasistatic']}, {dem['wall_s']:.1f} s wall",
                   flush=True)
             h5 = d / f"{shape}.h5"
-            plot = (k == 0) and not args.no_field_figures
+            plot = (k == 0) and field_figures
             bem = run_bem(dem["dump"], h5, grid, plot)
             ana = analyse(h5, dem["dump"], grid)
             lib = library_timing(h5, dem["dump"]) if k == 0 else None
@@ -316,8 +286,11 @@ def main(argv=None):
                   f"AVM {ana['AVM_MPa']:.3f} MPa", flush=True)
             runs.append({"shape": shape, "seed": seed, "CR": cr[shape], "dir": str(d),
                          "dem": dem, "bem": bem, "lib": lib, **ana})
+    return runs
 
-    # per shape: mean over seeds
+
+def per_shape(shapes, runs, cr):
+    """Means over the seeds, one row per shape (most circular first)."""
     per = []
     for shape in shapes:
         rs = [r for r in runs if r["shape"] == shape]
@@ -337,7 +310,11 @@ def main(argv=None):
         row["bem_wall_s"] = float(np.mean([r["bem"]["wall_s"] for r in rs]))
         per.append(row)
     per.sort(key=lambda r: -r["CR"])
+    return per
 
+
+def claims_of(per):
+    """The paper's claims against our numbers."""
     def trend(key):
         v = np.array([r[key] for r in per])
         if len(v) < 2:
@@ -374,8 +351,11 @@ def main(argv=None):
                    "ours": "fraction of loaded particles where max|sigma_yy| >= max|sigma_xx|, "
                            "max|tau_xy|: " + ", ".join(f"{r['shape']} {x:.2f}" for r, x in zip(per, frac)),
                    "agree": "yes" if min(frac) >= 0.75 else ("partly" if min(frac) >= 0.5 else "no")})
+    return claims
 
-    # figures
+
+def draw_figures(out, shapes, seeds, runs, per, cr, field_figures):
+    """Figure 19 and (field_figures) the montages of figures 16-18; the names written."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, key, lab in zip(axes, ("PV_MPa", "AVM_MPa"),
@@ -394,7 +374,7 @@ def main(argv=None):
     fig.savefig(out / "fig19.png", dpi=110)
     plt.close(fig)
     figs = ["fig19.png"]
-    if not args.no_field_figures:
+    if field_figures:
         first = {s: [r for r in runs if r["shape"] == s][0] for s in shapes}
 
         def pngs(s, qs):
@@ -412,9 +392,11 @@ def main(argv=None):
                                        for s in shapes],
                    "sub-particle maximum principal stress (MPa)"):
             figs.append("fig18.png")
-    total = time.perf_counter() - t_all
+    return figs
 
-    # table
+
+def write_outputs(out, per, runs, claims, figs, total, nx, grid, seeds):
+    """The table (uniaxial_circularity.md) and the numbers (uniaxial_circularity.json)."""
     L = ["# Uniaxial test against circularity (paper section 4): our numbers", "",
          f"Command: `{' '.join(sys.argv)}`; nx {nx} ({3 * nx} particles), seeds "
          f"{','.join(map(str, seeds))}, stress grid {grid}, LAMMPS `{' '.join(lmp_command())}`"
@@ -460,6 +442,9 @@ def main(argv=None):
         {"per_shape": per, "runs": runs, "claims": claims, "figures": figs, "total_s": total,
          "nx": nx, "grid": grid, "seeds": seeds}, indent=1, default=float))
 
+
+def print_summary(out, per, claims, figs, total):
+    """Times, numbers and claims on stdout."""
     print()
     print("time per stage:")
     for r in per:
@@ -480,6 +465,47 @@ def main(argv=None):
         print(f"      ours: {c['ours']}")
     print(f"wrote {out / 'uniaxial_circularity.md'}, {out / 'uniaxial_circularity.json'} and "
           + ", ".join(figs) + f" in {total:.1f} s")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--shapes", default=None, help=f"comma-separated [{','.join(SHAPES)}; "
+                                                   "--quick: disk,octagon]")
+    ap.add_argument("--seeds", default="12345", help="orientation seeds, comma-separated [12345]")
+    ap.add_argument("--nx", type=int, default=None, help="particles per layer [8; --quick 4]")
+    ap.add_argument("--grid", type=int, default=None,
+                    help="stress grid per particle (--grid of the stress command) [41; --quick 17]")
+    ap.add_argument("--out", default=str(HERE / "out" / "uniaxial_circularity"),
+                    help="output directory [examples/out/uniaxial_circularity]")
+    ap.add_argument("--no-field-figures", action="store_true",
+                    help="skip the packing stress fields (figures 16-18)")
+    ap.add_argument("--quick", action="store_true", help="reduced size (smoke test)")
+    args = ap.parse_args(argv)
+    shapes = (args.shapes or ("disk,octagon" if args.quick else ",".join(SHAPES))).split(",")
+    shapes = [s.strip() for s in shapes if s.strip()]
+    bad = [s for s in shapes if s not in SHAPES]
+    if bad:
+        ap.error(f"unknown shape(s) {bad}; choose from {SHAPES}")
+    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    nx = args.nx or (4 if args.quick else 8)
+    grid = args.grid or (17 if args.quick else 41)
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+
+    cr = circularities()
+    print("circularity CR = 4 pi A / B^2 (equal area 4 pi cm^2):")
+    for s in shapes:
+        print(f"  {s:10s} CR = {cr[s]:.4f}")
+
+    runs = run_all(shapes, seeds, nx, grid, out, cr, not args.no_field_figures)
+    per = per_shape(shapes, runs, cr)
+    claims = claims_of(per)
+    figs = draw_figures(out, shapes, seeds, runs, per, cr, not args.no_field_figures)
+    total = time.perf_counter() - t_all
+    write_outputs(out, per, runs, claims, figs, total, nx, grid, seeds)
+    print_summary(out, per, claims, figs, total)
     return 0
 
 
