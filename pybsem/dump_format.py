@@ -164,6 +164,17 @@ def _table(r: _Reader, section, nos, toks, columns, int_cols, str_cols=()):
     return out
 
 
+def _column_section(r, section, columns, int_cols, str_cols=()):
+    """A section of rows under a column header: (row count, line numbers, columns)."""
+    _, n = r.section(section)
+    no, t = r.value_line(f"{section} column header")
+    if t != list(columns):
+        raise r.err(no, f"{section}: column header must be '{' '.join(columns)}', "
+                    f"got {' '.join(t)!r}")
+    nos, toks = r.rows(section, n)
+    return n, nos, _table(r, section, nos, toks, columns, int_cols, str_cols)
+
+
 def _header(r):
     """The sections before SHAPES: version, TIMESTEP, UNITS, MATERIAL, QUASISTATIC."""
     r.section(MAGIC)
@@ -289,13 +300,7 @@ def _walls(r):
 
 def _particles(r, shapes):
     """The PARTICLES section: the columns and the line number of each row."""
-    _, npart = r.section("PARTICLES")
-    no, t = r.value_line("PARTICLES column header")
-    if t != list(PARTICLE_COLUMNS):
-        raise r.err(no, f"PARTICLES: column header must be '{' '.join(PARTICLE_COLUMNS)}', "
-                    f"got {' '.join(t)!r}")
-    pnos, toks = r.rows("PARTICLES", npart)
-    P = _table(r, "PARTICLES", pnos, toks, PARTICLE_COLUMNS, PARTICLE_INT_COLUMNS)
+    npart, pnos, P = _column_section(r, "PARTICLES", PARTICLE_COLUMNS, PARTICLE_INT_COLUMNS)
     pid = P["id"]
     if npart:
         bad = np.nonzero(pid <= 0)[0]
@@ -409,13 +414,8 @@ def _contacts(r, P, pnos, shapes, walls):
     """The CONTACTS section (the last one), checked against the rest."""
     pid = P["id"]
     npart = pid.shape[0]
-    _, ncont = r.section("CONTACTS")
-    no, t = r.value_line("CONTACTS column header")
-    if t != list(CONTACT_COLUMNS):
-        raise r.err(no, f"CONTACTS: column header must be '{' '.join(CONTACT_COLUMNS)}', "
-                    f"got {' '.join(t)!r}")
-    cnos, toks = r.rows("CONTACTS", ncont)
-    C = _table(r, "CONTACTS", cnos, toks, CONTACT_COLUMNS, CONTACT_INT_COLUMNS, ("role",))
+    ncont, cnos, C = _column_section(r, "CONTACTS", CONTACT_COLUMNS, CONTACT_INT_COLUMNS,
+                                     ("role",))
     extra_no, extra = r.next_nonblank()
     if extra_no is not None:
         raise r.err(extra_no, f"unexpected content after the CONTACTS section: {extra[:60]!r} "
