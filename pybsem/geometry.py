@@ -1,1 +1,0 @@
-from .bem.boundary import *  # noqa: F401,F403  (old path of pybsem.bem.boundary)
