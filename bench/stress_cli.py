@@ -1,21 +1,27 @@
 #!/usr/bin/env python3
-"""Throughput of `python -m pybsem.stress` on uniaxial dumps, 1 and 2 ranks.
+"""`python -m pybsem.stress` at 1e4 and 1e5 particles, 1 and 2 ranks: time, peak memory,
+bytes per point.
 
-Makes the dumps first (inputs/uniaxial.in -var out DIR; skipped when present): the four
-shapes at nx 8 (24 particles), and octagons at nx 20, 40, 80 (60, 120, 240 particles) for
-the growth with N; larger sets are the 240-particle dump given k times (k snapshots).
-Then runs the command (default options: grid 41, quadratic scheme) on each set, 1 and 2
-ranks, interleaved, and reads its summary line (operators / particles / writing times)
-and the peak memory (/usr/bin/time, 1 rank).
+The dumps are synthetic packings made here (no DEM run): N octagons (the paper's shape 4)
+on a square lattice, each squeezed by its four neighbours (walls at the border), one
+contact row per touching side, balanced; a dump of 1e5 particles has 4e5 contact rows
+(written once into $BENCH_DUMPS, default /tmp/bench_dumps, and reused). Each case runs the
+command with its default options (grid 41: 1265 points per octagon, quadratic scheme,
+format 2 in float32) and reads its summary line: the phases (reading the dump, operators,
+particles, writing), the peak memory of the largest rank, and the file's bytes per point.
+The operator cache is cleared before the first run of each case ("cold": the operator is
+built) and kept for the next ones ("warm").
 
-    python bench/stress_cli.py [--quick] [-o bench/results/stress.json]
+    python bench/stress_cli.py [--sizes 10000,100000] [--repeats 2]
+                               [-o bench/results/stress_scale.json] [--update-docs]
 
-Environment: LMP (default `lmp`), MPIEXEC (default `mpiexec`), BENCH_DUMPS (default
-/tmp/bench_dumps), PYTHON (default this interpreter). pybsem is taken from this
-repository (PYTHONPATH), not from an installed copy.
+`--update-docs` rewrites the block `stress_scale` of docs/performance.md from the results.
+Environment: MPIEXEC (default `mpiexec`), BENCH_DUMPS, PYTHON (default this interpreter).
+pybsem is taken from this repository (PYTHONPATH).
 """
 import argparse
 import json
+import math
 import os
 import re
 import shlex
@@ -25,14 +31,74 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-import dem  # noqa: E402
+sys.path.insert(0, REPO)
 
 SUMMARY = re.compile(r"wrote (\S+): (\d+) particles from (\d+) dump\(s\), ([\d, ]+) points per "
-                     r"particle, ([\d.]+) s on (\d+) rank\(s\) \((.*)\)")
-PHASE = re.compile(r"(operators|particles|writing|figures) ([\d.]+) s")
+                     r"particle, ([\d.]+) s on (\d+) rank\(s\) \((.*)\); peak memory (\d+) MiB")
+PHASE = re.compile(r"(reading|operators|particles|writing|figures) ([\d.]+) s")
+MATERIAL = dict(kn=6e8, kt=1.2e7, mu=0.5, damp_normal=0.2, density=2500.0, thickness=1.0)
+
+
+def lattice_dump(n, seed=1, force=1.0e3):
+    """n octagons on a square lattice (spacing: twice the bounding radius plus nothing:
+    neighbours' dilated boundaries touch along the lattice lines), random orientations,
+    each pressed by its four neighbours or walls with ``force`` N along the lattice line
+    through its centroid (balanced)."""
+    from pybsem import dump as D
+    from pybsem.shapes import paper_shapes
+
+    octa = paper_shapes()[3]
+    V, a = octa.vertices, octa.sphero_radius
+    E = np.roll(V, -1, axis=0) - V
+    nrm = np.column_stack([E[:, 1], -E[:, 0]]) / np.hypot(E[:, 0], E[:, 1])[:, None]
+    h = np.einsum("ij,ij->i", V, nrm)   # distance of each edge line from the centroid
+    side = 2.0 * octa.bounding_radius
+    nx = int(math.ceil(math.sqrt(n)))
+    ny = int(math.ceil(n / nx))
+    th = np.random.default_rng(seed).uniform(-math.pi, math.pi, n)
+    ids = np.arange(1, n + 1)
+    ix, iy = (ids - 1) % nx, (ids - 1) // nx
+    x, y = (ix + 0.5) * side, (iy + 0.5) * side
+    c, s = np.cos(th), np.sin(th)
+    cols = {k: [] for k in D.CONTACT_COLUMNS}
+    for u, wall in (((1, 0), -2), ((-1, 0), -1), ((0, 1), -4), ((0, -1), -3)):
+        ul = np.column_stack([c * u[0] + s * u[1], -s * u[0] + c * u[1]])   # local direction
+        un = ul @ nrm.T
+        dist = np.where(un > 1e-12, (h + a)[None, :] / np.where(un > 1e-12, un, 1.0), np.inf)
+        e = np.argmin(dist, axis=1)              # the edge the ray leaves through
+        r = dist[np.arange(n), e]
+        nbx, nby = ix + u[0], iy + u[1]
+        nb = nby * nx + nbx + 1
+        inside = (nbx >= 0) & (nbx < nx) & (nby >= 0) & (nby < ny) & (nb <= n)
+        v = np.argmax(ul @ V.T, axis=1)          # against a wall: the vertex facing it
+        wl = V[v] + a * ul
+        px = np.where(inside, x + r * u[0], x + c * wl[:, 0] - s * wl[:, 1])
+        py = np.where(inside, y + r * u[1], y + s * wl[:, 0] + c * wl[:, 1])
+        cols["id"].append(ids)
+        cols["partner"].append(np.where(inside, nb, wall))
+        cols["px"].append(px)
+        cols["py"].append(py)
+        cols["fx"].append(np.full(n, -force * u[0]))
+        cols["fy"].append(np.full(n, -force * u[1]))
+        cols["role"].append(np.where(inside, "passive", "active").astype(object))
+        cols["vertex"].append(np.where(inside, -1, v))
+        cols["edge"].append(np.where(inside, e, -1))
+        cols["delta"].append(np.full(n, 1e-6))
+    cat = {k: np.concatenate(v) for k, v in cols.items()}
+    order = np.argsort(cat["id"], kind="stable")
+    cat = {k: (list(v[order]) if k == "role" else v[order]) for k, v in cat.items()}
+    walls = {-1: ("xlo", 0.0), -2: ("xhi", nx * side), -3: ("ylo", 0.0),
+             -4: ("yhi", ny * side)}
+    return D.ContactDump(
+        timestep=1000, time=0.1, material=MATERIAL,
+        quasistatic=dict(flag=1, max_force=0.0, max_torque=0.0, max_velocity=0.0,
+                         max_omega=0.0),
+        shapes=[octa], walls=walls,
+        particles=dict(id=ids, shape=np.ones(n, int), x=x, y=y, theta=th), contacts=cat)
 
 
 def dumps_dir():
@@ -41,117 +107,127 @@ def dumps_dir():
     return d
 
 
-def make_dump(shape, nx, log=print):
-    out = os.path.join(dumps_dir(), f"nx{nx}")
-    path = os.path.join(out, f"uniaxial_{shape}.dump")
-    if os.path.exists(path):
-        return path
-    cmd = dem.lmp_cmd() + ["-in", "inputs/uniaxial.in", "-var", "out", out, "-var", "shape",
-                           shape, "-var", "nx", str(nx), "-log", "none", "-screen", "none"]
-    t0 = time.perf_counter()
-    p = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
-    if p.returncode != 0 or not os.path.exists(path):
-        raise RuntimeError(f"uniaxial {shape} nx {nx} failed: {(p.stdout + p.stderr)[-1500:]}")
-    log(f"dump {path}: {time.perf_counter() - t0:.1f} s")
+def make_dump(n, log):
+    from pybsem import dump as D
+
+    path = os.path.join(dumps_dir(), f"lattice_{n}.dump")
+    if not os.path.exists(path):
+        t0 = time.perf_counter()
+        D.write_dump(path, lattice_dump(n))
+        log(f"made {path} ({os.path.getsize(path) / 1e6:.0f} MB) in "
+            f"{time.perf_counter() - t0:.0f} s")
     return path
 
 
-def run_stress(files, ranks, out):
-    env = dict(os.environ)
+def run_stress(dump, ranks, out, cache):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYBSEM_CACHE_DIR=cache)
     env["PYTHONPATH"] = REPO + os.pathsep + env.get("PYTHONPATH", "")
-    env.setdefault("OMP_NUM_THREADS", "1")
-    py = shlex.split(os.environ.get("PYTHON", sys.executable))
-    cmd = py + ["-m", "pybsem.stress"] + files + ["-o", out]
+    cmd = shlex.split(os.environ.get("PYTHON", sys.executable)) + ["-m", "pybsem.stress", dump,
+                                                                   "-o", out]
     if ranks > 1:
-        cmd = dem.mpiexec_cmd() + ["-n", str(ranks)] + cmd
-    else:
-        cmd = ["/usr/bin/time", "-f", "MAXRSS_KB %M"] + cmd
+        cmd = shlex.split(os.environ.get("MPIEXEC", "mpiexec")) + ["-n", str(ranks)] + cmd
+    load = os.getloadavg()[0]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     txt = p.stdout + p.stderr
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)}: {txt[-1500:]}")
     m = SUMMARY.search(txt)
-    r = dict(wall=wall, ranks=ranks)
-    if not m:
-        raise RuntimeError(f"no summary line in the output of {' '.join(cmd)}: {txt[-800:]}")
-    r.update(particles=int(m.group(2)), points=m.group(4), total_s=float(m.group(5)))
-    for name, val in PHASE.findall(m.group(7)):
-        r[f"{name}_s"] = float(val)
-    mm = re.search(r"MAXRSS_KB (\d+)", txt)
-    if mm:
-        r["maxrss_mb"] = int(mm.group(1)) / 1024
+    if p.returncode != 0 or not m:
+        raise RuntimeError(f"{' '.join(cmd)}: {txt[-1500:]}")
+    npts = int(m.group(4).split(",")[0])
+    r = dict(ranks=ranks, wall_s=wall, load=load, particles=int(m.group(2)), points=npts,
+             total_s=float(m.group(5)), peak_mib=int(m.group(8)),
+             bytes=os.path.getsize(out))
+    r.update({f"{k}_s": float(v) for k, v in PHASE.findall(m.group(7))})
+    r["bytes_per_point"] = r["bytes"] / (r["particles"] * npts)
+    os.unlink(out)
     return r
+
+
+def git_commit():
+    p = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                       text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", "pybsem"], cwd=REPO,
+                           capture_output=True, text=True).stdout.strip()
+    return p.stdout.strip() + (" + uncommitted pybsem changes" if dirty else "")
+
+
+def table(res):
+    """The markdown block of docs/performance.md."""
+    out = [f"Measured {res['date']} at commit {res['commit']}; load average "
+           f"{res['load_start']:.1f} at the start, {res['load_end']:.1f} at the end (other "
+           "work shared the 2 cores: wall times vary accordingly). Default options; "
+           "times from the command's summary line, median of the warm runs (cold: the first "
+           "run, operator built); peak memory of the largest rank.", "",
+           "| particles | ranks | total, cold | total, warm | reading | operators (warm) | "
+           "particles | writing | 2 ranks / 1 rank (warm) | peak memory | bytes per point |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for n, case in sorted(res["cases"].items(), key=lambda kv: int(kv[0])):
+        one = None
+        for nr in ("1", "2"):
+            runs = case.get(nr)
+            if not runs:
+                continue
+            warm = runs[1:] or runs
+            med = {k: statistics.median(r[k] for r in warm)
+                   for k in ("total_s", "reading_s", "operators_s", "particles_s",
+                             "writing_s", "peak_mib", "bytes_per_point")}
+            if nr == "1":
+                one = med["total_s"]
+            ratio = f"{one / med['total_s']:.2f}x" if nr == "2" and one else ""
+            out.append(f"| {int(n):,} | {nr} | {runs[0]['total_s']:.1f} s | "
+                       f"{med['total_s']:.1f} s | {med['reading_s']:.1f} s | "
+                       f"{med['operators_s']:.2f} s | {med['particles_s']:.1f} s | "
+                       f"{med['writing_s']:.1f} s | {ratio} | {med['peak_mib']:.0f} MiB | "
+                       f"{med['bytes_per_point']:.1f} |")
+    return "\n".join(out)
+
+
+def update_docs(block, doc=os.path.join(REPO, "docs", "performance.md")):
+    with open(doc) as f:
+        txt = f.read()
+    pat = re.compile(r"(<!-- BEGIN GENERATED: stress_scale -->\n).*?"
+                     r"(<!-- END GENERATED: stress_scale -->)", re.S)
+    if not pat.search(txt):
+        raise SystemExit(f"{doc}: no block stress_scale")
+    with open(doc, "w") as f:
+        f.write(pat.sub(lambda m: m.group(1) + block + "\n" + m.group(2), txt))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--repeats", type=int, default=None)
-    ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "stress.json"))
+    ap.add_argument("--sizes", default="10000,100000")
+    ap.add_argument("--ranks", default="1,2")
+    ap.add_argument("--repeats", type=int, default=2, help="runs per case (the first cold)")
+    ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "stress_scale.json"))
+    ap.add_argument("--update-docs", action="store_true")
     a = ap.parse_args(argv)
-    reps = a.repeats or (1 if a.quick else 3)
     log = lambda s: print(s, flush=True)    # noqa: E731
-    load0 = os.getloadavg()
-    t_start = time.time()
-    shapes = ["octagon", "disk"] if a.quick else ["octagon", "decagon", "dodecagon", "disk"]
-    nxs = [8, 20] if a.quick else [8, 20, 40, 80]
-    sets = []
-    for s in shapes:
-        sets.append((f"{s} nx8", [make_dump(s, 8, log)]))
-    big = None
-    for nx in nxs[1:]:
-        p = make_dump("octagon", nx, log)
-        sets.append((f"octagon nx{nx}", [p]))
-        big = p
-    if not a.quick:
-        # k snapshots of the largest packing (the solver is built once, reused)
-        for k in (4, 16):
-            dd = os.path.join(dumps_dir(), f"copies{k}")
-            os.makedirs(dd, exist_ok=True)
-            files = []
-            for i in range(k):
-                f = os.path.join(dd, f"snap_{i:03d}.dump")
-                if not os.path.exists(f):
-                    shutil.copy(big, f)
-                files.append(f)
-            sets.append((f"octagon nx{nxs[-1]} x{k} snapshots", files))
-    out_h5 = os.path.join(dumps_dir(), "bench_results.h5")
-    rows = []
-    for name, files in sets:
-        res = {1: [], 2: []}
-        for rep in range(reps):
-            for nr in (1, 2):
-                load = os.getloadavg()[0]
-                r = run_stress(files, nr, out_h5)
-                r["load"] = load
-                res[nr].append(r)
-                log(f"{name}: {nr} rank(s) rep {rep}: {r.get('particles')} particles, total "
-                    f"{r.get('total_s')} s (operators {r.get('operators_s')}, particles "
-                    f"{r.get('particles_s')}), wall {r['wall']:.1f} s, load {load:.1f}")
-        row = dict(set=name, files=len(files))
-        for nr in (1, 2):
-            rr = res[nr]
-            row[f"r{nr}"] = dict(
-                runs=rr, particles=rr[0].get("particles"),
-                total_s=statistics.median(x["total_s"] for x in rr),
-                operators_s=statistics.median(x["operators_s"] for x in rr),
-                particles_s=statistics.median(x["particles_s"] for x in rr),
-                wall_s=statistics.median(x["wall"] for x in rr),
-                maxrss_mb=statistics.median(x["maxrss_mb"] for x in rr) if "maxrss_mb" in rr[0]
-                else None)
-            p = row[f"r{nr}"]
-            p["particles_per_s_total"] = p["particles"] / p["total_s"]
-            p["particles_per_s_wall"] = p["particles"] / p["wall_s"]
-        rows.append(row)
-    out = dict(kind="stress", started=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_start)),
-               elapsed_s=time.time() - t_start, load_start=load0, load_end=os.getloadavg(),
-               rows=rows)
+    res = dict(kind="stress_scale", date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+               commit=git_commit(), load_start=os.getloadavg()[0], cases={})
+    for n in [int(x) for x in a.sizes.split(",")]:
+        dump = make_dump(n, log)
+        case = res["cases"].setdefault(str(n), {})
+        for nr in [int(x) for x in a.ranks.split(",")]:
+            cache = os.path.join(dumps_dir(), "operator_cache")
+            shutil.rmtree(cache, ignore_errors=True)
+            for rep in range(a.repeats):
+                r = run_stress(dump, nr, os.path.join(dumps_dir(), f"out_{n}_{nr}.h5"), cache)
+                case.setdefault(str(nr), []).append(r)
+                log(f"{n} particles, {nr} rank(s), run {rep}: {r['total_s']:.1f} s "
+                    f"(reading {r.get('reading_s')}, operators {r.get('operators_s')}, "
+                    f"particles {r.get('particles_s')}, writing {r.get('writing_s')}), peak "
+                    f"{r['peak_mib']} MiB, {r['bytes_per_point']:.1f} B/point, load "
+                    f"{r['load']:.1f}")
+    res["load_end"] = os.getloadavg()[0]
     os.makedirs(os.path.dirname(a.output), exist_ok=True)
     with open(a.output, "w") as f:
-        json.dump(out, f, indent=1)
+        json.dump(res, f, indent=1)
     log(f"wrote {a.output}")
+    block = table(res)
+    print(block)
+    if a.update_docs:
+        update_docs(block)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ shape group (and batch of rows) at a time. See ``docs/hdf5-format.md``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .frames import principal_stresses, rotate_stress, to_global
@@ -34,20 +36,40 @@ _STACKED_ATTRS = {"positions": "position", "theta": "theta", "ncontacts": "ncont
 _FIELDS = ("points_global", "sigma", "sigma_global", "principal", "angle", "max_principal")
 
 
-def rotate_rows(sigma, theta):
-    """R sigma R^T of each particle: (k, m, 3) tensors, (k,) orientations (rad)."""
+def _cos_sin_rows(theta):
+    """(k, 1) cosines and sines (``math``, entry by entry, as ``pybsem.frames`` takes them)."""
     th = np.asarray(theta, float).reshape(-1).tolist()
-    if not th:
-        return np.zeros_like(np.asarray(sigma, float))
-    return np.stack([rotate_stress(sigma[j], t) for j, t in enumerate(th)])
+    return (np.array([math.cos(t) for t in th]).reshape(-1, 1),
+            np.array([math.sin(t) for t in th]).reshape(-1, 1))
+
+
+def rotate_rows(sigma, theta):
+    """R sigma R^T of each particle: (k, m, 3) tensors, (k,) orientations (rad).
+
+    ``pybsem.frames.rotate_stress`` with one theta per particle: the same formula and
+    operations, so each particle's rows are bitwise those of ``rotate_stress(sigma[j],
+    theta[j])``."""
+    s = np.asarray(sigma, float)
+    c, si = _cos_sin_rows(theta)
+    c2, s2, cs = c * c, si * si, c * si
+    out = np.empty_like(s)
+    out[..., 0] = c2 * s[..., 0] + s2 * s[..., 1] - 2.0 * cs * s[..., 2]
+    out[..., 1] = s2 * s[..., 0] + c2 * s[..., 1] + 2.0 * cs * s[..., 2]
+    out[..., 2] = cs * (s[..., 0] - s[..., 1]) + (c2 - s2) * s[..., 2]
+    return out
 
 
 def global_points(points, positions, theta):
-    """(k, m, 2) global points ``s_j + R(theta_j) x`` of the local points (m, 2)."""
-    th = np.asarray(theta, float).reshape(-1).tolist()
-    if not th:
-        return np.zeros((0,) + np.shape(points))
-    return np.stack([to_global(points, positions[j], t) for j, t in enumerate(th)])
+    """(k, m, 2) global points ``s_j + R(theta_j) x`` of local points: (m, 2) shared by
+    every particle, or (k, m, 2). ``pybsem.frames.to_global`` with one pose per particle
+    (the same operations: bitwise ``to_global(points, positions[j], theta[j])``)."""
+    p = np.asarray(points, float)
+    if p.ndim == 2:
+        p = p[None, :, :]
+    pos = np.asarray(positions, float).reshape(-1, 2)
+    c, sn = _cos_sin_rows(theta)
+    return np.stack([pos[:, :1] + c * p[..., 0] - sn * p[..., 1],
+                     pos[:, 1:] + sn * p[..., 0] + c * p[..., 1]], axis=-1)
 
 
 def principal_rows(sigma):

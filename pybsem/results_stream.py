@@ -20,7 +20,6 @@ import os
 
 import numpy as np
 
-from .frames import to_global
 from .results import global_points, principal_rows, rotate_rows
 from .results_writer import (unique_group_name, write_dump_attributes,
                              write_shape_group)
@@ -185,8 +184,7 @@ def batch_arrays(d, pids, results, points, fields, precision):
     cf_loc = np.array([np.asarray(i["contact_force"], float) for i in imbs]).reshape(k, 2)
 
     def glob(v):  # a local vector per particle -> global
-        return np.concatenate([to_global(v[j:j + 1], (0.0, 0.0), t)
-                               for j, t in enumerate(th.tolist())]) if k else v
+        return global_points(v[:, None, :], np.zeros((k, 2)), th)[:, 0, :]
 
     out.update(
         positions=pos, theta=th,

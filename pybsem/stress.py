@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import resource
 import sys
 import time
 import traceback
@@ -496,6 +497,9 @@ class _Run:
         return written
 
     def summary(self, pngs):
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # MiB (Linux: KiB)
+        if self.comm is not None:
+            rss = max(self.comm.gather(rss, root=0) or [rss])
         if self.rank != 0 or self.args.quiet:
             return
         tm = self.timing
@@ -506,7 +510,8 @@ class _Run:
                   + (f", figures {_secs(tm['figures'])}" if "figures" in tm else ""))
         _say(self.args, 0, f"wrote {self.args.output}: {self.stats['n']} particles from "
              f"{len(self.paths)} dump(s), {', '.join(map(str, npts))} points per particle, "
-             f"{time.perf_counter() - self.t0:.2f} s on {self.size} rank(s) ({phases})")
+             f"{time.perf_counter() - self.t0:.2f} s on {self.size} rank(s) ({phases}); "
+             f"peak memory {rss:.0f} MiB per rank")
         for fn in pngs:
             _say(self.args, 0, f"wrote {fn}")
 

@@ -29,7 +29,7 @@ __all__ = ["OperatorCache", "default_cache_dir", "operator_key"]
 
 MAGIC = b"pybsem-operator-cache 1\n"
 #: the modules whose source the operators depend on (a change makes new keys)
-_SOURCES = ("geometry.py", "solver.py", "coupling.py", "stress_operator.py", "bem")
+_SOURCES = ("bem", "frames.py", "shapes.py", "stress_operator.py")
 
 
 def default_cache_dir() -> str:
