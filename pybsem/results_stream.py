@@ -168,13 +168,17 @@ def batch_arrays(d, pids, results, points, fields, precision):
     th = P["theta"][rows]
     pos = np.column_stack([P["x"][rows], P["y"][rows]])
     sig = np.stack([r[0] for r in results]) if k else np.zeros((0, m, 3))
-    sg = rotate_rows(sig, th)
-    out = {"sigma_global": sg}
+    out = {}
+    principal = {"principal", "angle", "max_principal"} & set(fields)
+    # the global tensor: rounded once, straight into the stored type (unless derived from)
+    sg = rotate_rows(sig, th, out=None if principal else np.empty((k, m, 3), precision))
+    out["sigma_global"] = sg
     if "points_global" in fields:
-        out["points_global"] = global_points(points, pos, th)
+        out["points_global"] = global_points(points, pos, th,
+                                             out=np.empty((k, m, 2), precision))
     if "sigma" in fields:
         out["sigma"] = sig
-    if {"principal", "angle", "max_principal"} & set(fields):
+    if principal:
         p = principal_rows(sg)
         out.update(principal=p[..., :2], angle=p[..., 2], max_principal=p[..., 0])
     out = {n: np.asarray(v, precision).reshape((k * m,) + v.shape[2:])

@@ -17,6 +17,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from .results import iter_groups
+
 __all__ = ["xdmf_text", "xdmf_path"]
 
 #: stored per-point field -> the scalar name of each column
@@ -59,8 +61,6 @@ def _column(h5_name, ds, col, indent):
 def xdmf_text(f, h5_name) -> str:
     """The XDMF document of the open format-2 results file ``f``, which the document calls
     ``h5_name`` (its file name, relative to the XDMF file)."""
-    from .results import iter_groups
-
     out = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "  <Domain>",
            '    <Grid Name="stress" GridType="Collection" CollectionType="Temporal">']
     times = f.attrs["times"]

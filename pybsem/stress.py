@@ -169,7 +169,7 @@ class _Run:
         self.legacy = {}       # --layout per-particle: {(k, pid): (sigma, imbalance)}
         self.legacy_dumps = []
 
-    # -- collective helpers -------------------------------------------------------------
+    # -- collective steps ---------------------------------------------------------------
     def agree(self, exc=None):
         """Every rank learns the first failure of any rank (raises :class:`_Stop`)."""
         fail = None if exc is None else _as_failure(exc)
