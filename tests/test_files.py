@@ -148,6 +148,11 @@ def test_stress_command_hdf5_mode(tmp_path, mask, layout):
                             "-o", str(out), "--points", "centre", "--layout", layout, "-q"],
                            env=env, capture_output=True, text=True, timeout=600, umask=mask)
         assert r.returncode == 0, r.stderr
-        assert mode_of(out) == open_mode(tmp_path, mask)
+        expected = open_mode(tmp_path, mask)
     assert len(read_results(out)) == 1
-    assert sorted(os.listdir(tmp_path)) == ["one.dump", "plain_open.txt", "stress.h5"]
+    names = set(os.listdir(tmp_path))
+    assert not [n for n in names if n.startswith(".")]           # no temporary file left
+    written = names - {"one.dump", "plain_open.txt"}
+    assert "stress.h5" in written
+    for name in written:                  # the HDF5 file and what is written beside it
+        assert mode_of(tmp_path / name) == expected, name
