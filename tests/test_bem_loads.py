@@ -260,3 +260,108 @@ def test_table_interpolates_the_exact_remainder():
             scale = np.abs(exact).max()
             keep = np.abs(np.arange(b.n_elements) - j) > 1
             np.testing.assert_allclose(approx[keep], exact[keep], atol=1e-5 * scale)
+
+
+# -- the solver's point and hertz models ----------------------------------------------------
+def _diametral(x, y, R, P):
+    """Closed form of two diametral point loads P at (0, +-R) (method.md, Oracles)."""
+    r1 = x ** 2 + (R - y) ** 2
+    r2 = x ** 2 + (R + y) ** 2
+    sxx = -(2 * P / np.pi) * (x ** 2 * (R - y) / r1 ** 2 + x ** 2 * (R + y) / r2 ** 2 - 1 / (2 * R))
+    syy = -(2 * P / np.pi) * ((R - y) ** 3 / r1 ** 2 + (R + y) ** 3 / r2 ** 2 - 1 / (2 * R))
+    sxy = (2 * P / np.pi) * (x * (R - y) ** 2 / r1 ** 2 - x * (R + y) ** 2 / r2 ** 2)
+    return np.c_[sxx, syy, sxy]
+
+
+def _disk_points(R, n=1500, seed=0):
+    rng = np.random.default_rng(seed)
+    r = np.sqrt(rng.uniform(0, 1, n)) * R * 0.999
+    t = rng.uniform(0, 2 * np.pi, n)
+    return np.c_[r * np.cos(t), r * np.sin(t)], R - r
+
+
+def test_point_model_disk_diametral_closed_form_and_convergence():
+    R, P = 0.02, 1e4
+    pts, depth = _disk_points(R)
+    ex = _diametral(pts[:, 0], pts[:, 1], R, P)
+    S = P / (np.pi * R)
+    deep = {}
+    for n in (100, 200, 400):
+        s = pybsem.StressSolver(pybsem.Disk(R, n, rotation=np.pi / 2 + np.pi / n),
+                                load_model="point")
+        # the loads sit mid-chord (the worst place: next to two kinks of the polygon)
+        sig, info = s.stress(pts, forces=[[0, -P], [0, P]], at=[[0, R], [0, -R]],
+                             roles="disk", return_info=True)
+        e = np.abs(sig - ex).max(1) / S
+        deep[n] = e[depth >= 5e-3].max()
+        assert e[(depth >= 2e-3) & (depth < 5e-3)].max() < 40 * deep[n]
+        assert info.relative < 1e-12 and abs(info.contact_moment) < 1e-12
+    assert deep[400] < 1.5e-3          # second order, 1.6e-2 at n = 100 (measured)
+    assert deep[100] / deep[200] >= 3 and deep[200] / deep[400] >= 3
+
+
+def test_point_model_loads_at_nodes_are_near_exact():
+    R, P = 0.02, 1e4
+    pts, depth = _disk_points(R, seed=1)
+    s = pybsem.StressSolver(pybsem.Disk(R, 200, rotation=np.pi / 2), load_model="point")
+    sig = s.stress(pts, forces=[[0, -P], [0, P]], at=[[0, R], [0, -R]], roles="disk")
+    e = np.abs(sig - _diametral(pts[:, 0], pts[:, 1], R, P)).max(1) / (P / (np.pi * R))
+    assert e[depth >= 5e-3].max() < 1.5e-4 and e[depth >= 5e-4].max() < 2e-3
+
+
+def test_point_model_imbalance_is_the_data_and_stress_many_equals_the_loop():
+    oc = octagon()
+    s = pybsem.StressSolver(oc, load_model="point")
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    at = np.array([[-0.002, ap], [-0.002 + 2 * ap * 0.15, -ap]])
+    f = np.array([[1500.0, -1e4], [-1500.0, 1e4]])
+    pts = np.array([[0.0, 0.0], [0.005, -0.003], [0.0, ap - 1e-4], [0.019, 0.0]])
+    sig, info = s.stress(pts, forces=f, at=at, roles="passive", return_info=True)
+    assert abs(info.contact_moment) < 1e-12 and np.abs(info.contact_force).max() < 1e-12
+    # the remainder the BEM solves is balanced up to its discretisation (second order)
+    assert info.relative < 1e-4
+    # an unbalanced set: its imbalance reported as the data's
+    f2 = f.copy()
+    f2[1, 1] *= 0.9
+    _, info2 = s.stress(pts, forces=f2, at=at, roles="passive", return_info=True)
+    np.testing.assert_allclose(info2.contact_force, f2.sum(0))
+    np.testing.assert_allclose(info2.force, f2.sum(0), rtol=1e-9, atol=1e-9)
+    many = s.stress_many(pts, forces=np.r_[f2, f], at=np.r_[at, at],
+                         roles=["passive"] * 4, particle=[0, 0, 1, 1])
+    np.testing.assert_allclose(many[1], sig, rtol=1e-12, atol=1e-9)
+    with pytest.raises(ValueError, match="load_model='paper'"):
+        s.contact_tractions(f, at, "passive")
+
+
+def test_hertz_model_on_a_flat_edge_reproduces_the_hertz_axis():
+    oc = octagon()
+    s = pybsem.StressSolver(oc, load_model="hertz")
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    P = 2.5e4
+    at = np.array([[0.0, ap], [0.0, -ap]])
+    f = np.array([[0.0, -P], [0.0, P]])
+    b, p0, _ = loads.hertz_strips(P, 0.0, A, s.E_star, 0.5)[0]
+    z = np.r_[1e-9, np.linspace(0.05, 3, 300) * b]
+    pts = np.c_[np.zeros_like(z), ap - z]
+    sig = s.stress(pts, forces=f, at=at, roles="passive")
+    sz, sx = sig[:, 1], sig[:, 0]
+    assert -sz[0] == pytest.approx(p0, rel=0.02)
+    tau = 0.5 * (sx - sz)
+    i = np.argmax(tau)
+    assert tau[i] / p0 == pytest.approx(0.300, rel=0.02)
+    assert z[i] / b == pytest.approx(0.786, rel=0.05)
+    # converges with the element length: the peak changes by < 2 % when halved
+    s2 = pybsem.StressSolver(oc, load_model="hertz", element_length=A / 2)
+    sig2 = s2.stress(pts, forces=f, at=at, roles="passive")
+    assert np.abs(sig2 - sig).max() < 0.02 * p0
+
+
+def test_paper_model_keeps_the_dilated_polygon():
+    oc = octagon()
+    paper = pybsem.StressSolver(oc, load_model="paper")
+    point = pybsem.StressSolver(oc, load_model="point")
+    assert paper.n_elements == oc.boundary().n_elements
+    np.testing.assert_array_equal(paper.boundary.nodes, oc.boundary().nodes)
+    assert point.n_elements > paper.n_elements
+    with pytest.raises(ValueError, match="load_model"):
+        pybsem.StressSolver(oc, load_model="lumped")

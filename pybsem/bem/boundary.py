@@ -247,14 +247,15 @@ class Spheropolygon:
 
         Uses the clamped projection of ``contact-model.md`` section 2.
         """
-        p = _as_points(points)
+        return np.argmin(self._edge_distances(_as_points(points)), axis=1)
+
+    def _edge_distances(self, p):
+        """(m, n) distances of points p (m, 2) to the core edges (clamped projection)."""
         A = self.vertices
         d = self.edge_tangents * self.edge_lengths[:, None]
         rel = p[:, None, :] - A[None, :, :]
         t = np.clip((rel * d[None]).sum(-1) / (self.edge_lengths ** 2)[None], 0.0, 1.0)
-        Y = A[None] + t[..., None] * d[None]
-        dist = np.hypot(*(p[:, None, :] - Y).transpose(2, 0, 1))
-        return np.argmin(dist, axis=1)
+        return np.hypot(*(rel - t[..., None] * d[None]).transpose(2, 0, 1))
 
     def in_core(self, points):
         """Bool mask: inside the core polygon (or on its boundary)."""
@@ -262,6 +263,12 @@ class Spheropolygon:
         h = ((p[:, None, :] - self.vertices[None]) * self.edge_normals[None]).sum(-1)
         tol = 1e-12 * float(np.max(self.edge_lengths))
         return np.all(h <= tol, axis=1)
+
+    def distance_to_core(self, points):
+        """Distance of points to the core polygon, m (0 inside it): the spheropolygon is
+        where it is at most the sphero-radius."""
+        p = _as_points(points)
+        return np.where(self.in_core(p), 0.0, self._edge_distances(p).min(axis=1))
 
 
 class Disk:

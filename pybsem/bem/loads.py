@@ -64,7 +64,22 @@ _XG, _WG = np.polynomial.legendre.leggauss(_PATCH_GAUSS)
 # ---------------------------------------------------------------------------------------
 # boundary
 # ---------------------------------------------------------------------------------------
-def rounded_boundary(shape, element_length=None, arc_element_length=None):
+def _graded_edge(L, h, h0):
+    """Start positions (fractions of L) of the elements of an edge of length L: sizes
+    ``h0, 2 h0, 4 h0, ...`` (below h) from both ends, equal elements of about h between."""
+    g = []
+    while h0 * 2 ** len(g) < h * (1 - 1e-9):
+        g.append(h0 * 2 ** len(g))
+    mid = L - 2 * sum(g)
+    if mid < h:
+        sizes = np.full(max(1, int(np.rint(L / h))), L / max(1, int(np.rint(L / h))))
+    else:
+        k = max(1, int(np.rint(mid / h)))
+        sizes = np.array(g + [mid / k] * k + g[::-1])
+    return np.concatenate([[0.0], np.cumsum(sizes)[:-1]]) / L
+
+
+def rounded_boundary(shape, element_length=None, arc_element_length=None, grade=True):
     """The BEM boundary of the true spheropolygon: offset edges and vertex arcs.
 
     Parameters
@@ -72,12 +87,16 @@ def rounded_boundary(shape, element_length=None, arc_element_length=None):
     shape : Spheropolygon
     element_length : float, optional
         Target length of the elements on the offset edges, m (default: the sphero-radius
-        ``a``). Offset edge ``e`` (length = core edge length) gets
-        ``max(1, round(L_e / h))`` equal elements.
+        ``a``). Offset edge ``e`` (length = core edge length) gets about ``L_e / h``
+        elements of length ``h`` (graded at its ends, see ``grade``).
     arc_element_length : float, optional
-        Target arc length of the elements on a vertex arc (default ``h / 4``); an arc of
+        Target arc length of the elements on a vertex arc (default ``h / 8``); an arc of
         exterior angle ``phi`` gets ``max(1, ceil(phi a / h_arc))`` equal chords with
         their nodes on the arc.
+    grade : bool, optional
+        Grade the edge elements next to the arcs: sizes ``h_arc, 2 h_arc, ...`` up to
+        ``h`` (default; the remainder of a contact near a vertex varies on the scale of
+        its distance to the next edge).
 
     Returns
     -------
@@ -93,7 +112,7 @@ def rounded_boundary(shape, element_length=None, arc_element_length=None):
     h = a if element_length is None else float(element_length)
     if not h > 0:
         raise ValueError("element_length must be > 0")
-    ha = 0.25 * h if arc_element_length is None else float(arc_element_length)
+    ha = 0.125 * h if arc_element_length is None else float(arc_element_length)
     if not ha > 0:
         raise ValueError("arc_element_length must be > 0")
     V, nrm = shape.vertices, shape.edge_normals
@@ -106,8 +125,9 @@ def rounded_boundary(shape, element_length=None, arc_element_length=None):
         ang = a0 + phi * np.arange(k_arc) / k_arc
         nodes.append(V[e][None, :] + a * np.column_stack([np.cos(ang), np.sin(ang)]))
         ps, pe = V[e] + a * nrm[e], V[(e + 1) % n] + a * nrm[e]
-        k = max(1, int(np.rint(np.hypot(*(pe - ps)) / h)))
-        nodes.append(ps[None, :] + (np.arange(k) / k)[:, None] * (pe - ps)[None, :])
+        u = _graded_edge(float(np.hypot(*(pe - ps))), h, ha if grade else h)
+        k = u.size
+        nodes.append(ps[None, :] + u[:, None] * (pe - ps)[None, :])
         edge += [-1] * k_arc + [e] * k
         vert += [e] * k_arc + [-1] * k
         rank += list(range(k_arc + k))

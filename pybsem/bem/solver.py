@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import assembly, coupling, regularise
+from . import assembly, contact_models, coupling, loads, regularise
 from .boundary import Disk, Spheropolygon, _as_points
 from . import imbalance
 from .imbalance import LoadImbalance
@@ -62,7 +62,7 @@ class _PointInfo:
     n_untrusted: int
 
 
-class StressSolver:
+class StressSolver(contact_models.ContactModelMethods):
     """BEM stress solver for one particle shape under a pure traction load.
 
     Parameters
@@ -95,6 +95,24 @@ class StressSolver:
         The stress is always that of the balanced part (see :meth:`stress`).
     cache_size : int, optional
         How many evaluation-point sets keep their stress operator (LRU).
+    load_model : {"point", "hertz", "paper"}, optional
+        How contact forces enter (``docs/bem.md``, "Load models"). ``"point"``
+        (default): each force at its contact point with its exact resultant and moment
+        (singularity subtraction with the Flamant-Cerruti half-plane field), on the
+        boundary of the true spheropolygon (vertex arcs included). ``"hertz"``: the same
+        with each force spread as a Hertz pressure and a Cattaneo-Mindlin shear.
+        ``"paper"``: the paper's rule (uniform traction on the element of the contact,
+        active contacts decomposed on the two edges' normals) on the dilated polygon.
+    mu : float, optional
+        Friction coefficient of the ``hertz`` model's Mindlin shear (the paper: 0.5).
+    R_star : float or None, optional
+        Effective contact radius of the ``hertz`` model, m. None: the sphero-radius (a
+        rounded vertex on a flat edge, either role) for a spheropolygon, the radius for
+        a disk (a disk on a flat wall or edge).
+    arc_element_length : float, optional
+        Target length of the elements on the vertex arcs for the ``point`` and ``hertz``
+        models (default: an eighth of ``element_length``; the edge elements next to an
+        arc are graded from it).
     max_memory : float or None, optional
         Bytes the dense arrays may take (the set-up, :func:`dense_memory`, and each point
         operator, ``48 m N`` bytes for ``m`` points). None (default): the memory this
@@ -117,7 +135,8 @@ class StressSolver:
     def __init__(self, shape, shear_modulus=2e9, poisson=0.2, element_length=None,
                  plane="strain", scheme="quadratic", regularisation="bordered",
                  thickness=1.0, backend="numba", warn_imbalance=0.1, cache_size=8,
-                 max_memory=None):
+                 max_memory=None, load_model="paper", mu=0.5, R_star=None,
+                 arc_element_length=None):
         if not isinstance(shape, (Spheropolygon, Disk)):
             raise TypeError("shape must be a pybsem.Spheropolygon or pybsem.Disk")
         G = float(shear_modulus)
@@ -132,6 +151,19 @@ class StressSolver:
             raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
         if not float(thickness) > 0:
             raise ValueError("thickness must be > 0")
+        if load_model not in loads.LOAD_MODELS:
+            raise ValueError(f"load_model must be one of {loads.LOAD_MODELS}, got "
+                             f"{load_model!r}")
+        if not float(mu) >= 0:
+            raise ValueError(f"mu must be >= 0, got {mu!r}")
+        self.load_model = load_model
+        self.mu = float(mu)
+        if R_star is None:
+            R_star = shape.radius if isinstance(shape, Disk) else shape.sphero_radius
+        if not float(R_star) > 0:
+            raise ValueError(f"R_star must be > 0, got {R_star!r}")
+        self.R_star = float(R_star)
+        self.E_star = contact_models.effective_modulus(G, nu, plane)
         self.shape = shape
         self.shear_modulus = G
         self.poisson = nu
@@ -146,7 +178,11 @@ class StressSolver:
         if max_memory is not None and not float(max_memory) > 0:
             raise ValueError(f"max_memory must be > 0 (bytes) or None, got {max_memory!r}")
         self.max_memory = None if max_memory is None else float(max_memory)
-        self.boundary = shape.boundary(element_length)
+        if load_model == "paper" or isinstance(shape, Disk):
+            self.boundary = shape.boundary(element_length)
+        else:
+            self.boundary = loads.rounded_boundary(shape, element_length,
+                                                   arc_element_length)
         b = self.boundary
         self.element_length = float(b.lengths.max())
         self._check_setup_memory()
@@ -170,6 +206,8 @@ class StressSolver:
         self._ops = OrderedDict()
         self._disp_ops = OrderedDict()
         self._pinfo = OrderedDict()
+        self._rem_ops = OrderedDict()
+        self._table = None
 
     # -- memory -----------------------------------------------------------------------
     def _memory_limit(self):
@@ -239,11 +277,22 @@ class StressSolver:
         return self.boundary.element_edge
 
     def inside(self, points):
-        """Bool mask: strictly inside the BEM boundary (where the stress is defined).
+        """Bool mask: where the stress is defined.
 
-        Points within ``1e-10`` element lengths of the boundary count as outside.
+        ``load_model="paper"``: strictly inside the BEM boundary (points within ``1e-10``
+        element lengths of it count as outside). ``"point"``, ``"hertz"``: inside the true
+        particle or on its boundary; points between a vertex arc and its chords, or on
+        the boundary, are evaluated on the BEM boundary (:meth:`_eval_points`).
         """
-        return self.boundary.contains(points, margin=1e-10 * self.element_length)
+        p = _as_points(points)
+        strict = self.boundary.contains(p, margin=1e-10 * self.element_length)
+        if self.load_model == "paper":
+            return strict
+        if isinstance(self.shape, Disk):
+            body = np.hypot(p[:, 0], p[:, 1]) <= self.shape.radius * (1 + 1e-12)
+        else:
+            body = self.shape.distance_to_core(p) <= self.shape.sphero_radius * (1 + 1e-12)
+        return strict | body
 
     def trusted(self, points):
         """Bool mask: where the paper trusts the stress (section 2.3.2).
@@ -263,7 +312,9 @@ class StressSolver:
 
     # -- loads ------------------------------------------------------------------------
     def contact_loads(self, forces, at, roles, vertices=None, edges=None):
-        """Contact forces to element forces (:func:`pybsem.bem.coupling.assign_contacts`)."""
+        """Contact forces to element forces (:func:`pybsem.bem.coupling.assign_contacts`):
+        the paper's coupling, ``load_model="paper"`` only."""
+        self._require_paper("contact_loads()/contact_tractions()")
         return coupling.assign_contacts(self.boundary, forces, at, roles, vertices, edges)
 
     def contact_tractions(self, forces, at, roles, vertices=None, edges=None):
@@ -284,7 +335,7 @@ class StressSolver:
         return t.reshape(-1)
 
     def imbalance(self, traction=None, *, forces=None, at=None, roles=None, vertices=None,
-                  edges=None):
+                  edges=None, R_star=None, mu=None):
         """Load imbalance (net force and moment) of a traction or a contact set.
 
         Parameters
@@ -303,6 +354,8 @@ class StressSolver:
         if traction is not None:
             return imbalance.traction_imbalance(self._E, self._traction_vector(traction),
                                                 self.boundary, self.thickness)
+        if self.load_model != "paper":
+            return self._model_imbalance(forces, at, roles, vertices, edges, R_star, mu)
         loads = self.contact_loads(forces, at, roles, vertices, edges)
         return imbalance.contact_imbalance(self.boundary, loads, _as_points(forces),
                                            _as_points(at))
@@ -348,9 +401,10 @@ class StressSolver:
         # column-major: a particle reads only the columns of its loaded elements
         K = np.full((3 * p.shape[0], 2 * N), np.nan, order="F")
         ok = np.nonzero(self._point_info(p, key).inside)[0]
+        q = self._eval_points(p)
         for s in range(0, ok.size, chunk):
             idx = ok[s:s + chunk]
-            Dm, Sm = assembly.interior_operators(self.boundary, p[idx], self.nu_kernel,
+            Dm, Sm = assembly.interior_operators(self.boundary, q[idx], self.nu_kernel,
                                                  self.shear_modulus, self.scheme,
                                                  self.backend)
             rows = (3 * idx[:, None] + np.arange(3)[None, :]).reshape(-1)
@@ -365,6 +419,7 @@ class StressSolver:
         self._ops.clear()
         self._disp_ops.clear()
         self._pinfo.clear()
+        self._rem_ops.clear()
 
     def _point_info(self, p, key):
         """Cached masks of a point set: inside the BEM boundary, trusted."""
@@ -444,7 +499,8 @@ class StressSolver:
         return cols, vals.reshape(-1), imbalance.contact_imbalance(self.boundary, loads, f, p)
 
     def stress(self, points, traction=None, *, forces=None, at=None, roles=None,
-               vertices=None, edges=None, return_info=False, outside="nan"):
+               vertices=None, edges=None, return_info=False, outside="nan", R_star=None,
+               mu=None):
         """Stress at interior points of a traction-loaded particle.
 
         Give either a per-element ``traction`` or a contact set (``forces``, ``at``,
@@ -481,6 +537,9 @@ class StressSolver:
             Points outside the BEM boundary or on it: NaN rows with an
             :class:`OutsideWarning` naming the count and the first such point
             (default), or a ``ValueError`` naming them.
+        R_star, mu : optional
+            ``load_model="hertz"``: effective radius (m; scalar or one per contact) and
+            friction coefficient of this call (default: the solver's).
 
         Returns
         -------
@@ -492,6 +551,13 @@ class StressSolver:
         p = _as_points(points)
         key = self._key(p)
         self._check_points(p, key, outside)
+        if forces is not None and self.load_model != "paper":
+            f, q = self._contact_arrays(traction, forces, at)
+            sigma, imbs = self._contact_stress(p, key, f, q, np.zeros(f.shape[0], np.int64),
+                                               1, roles, vertices, edges, R_star, mu)
+            self._check_imbalance(imbs[0])
+            sigma = sigma.reshape(-1, 3)
+            return (sigma, imbs[0]) if return_info else sigma
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
         K = self._operator(p, key)
@@ -503,7 +569,7 @@ class StressSolver:
 
     def stress_many(self, points, tractions=None, *, forces=None, at=None, roles=None,
                     vertices=None, edges=None, particle=None, n_particles=None,
-                    return_info=False, outside="nan"):
+                    return_info=False, outside="nan", R_star=None, mu=None):
         """Stress of many particles of this shape at the same points, in one product.
 
         Either stacked per-element ``tractions`` (k, N, 2), or the contacts of all
@@ -531,6 +597,8 @@ class StressSolver:
             Also return the list of k :class:`LoadImbalance`.
         outside : {"nan", "raise"}, optional
             As in :meth:`stress`.
+        R_star, mu : optional
+            As in :meth:`stress` (``R_star`` one per contact row, or a scalar).
 
         Returns
         -------
@@ -565,7 +633,8 @@ class StressSolver:
             else:
                 sigma = T2 @ K.T                                      # (k, 3m)
         else:
-            if at is None or roles is None or particle is None:
+            if at is None or particle is None or (roles is None
+                                                  and self.load_model == "paper"):
                 raise ValueError("forces= needs at=, roles= and particle=")
             f, q = _as_points(forces, "forces"), _as_points(at, "at")
             pid = np.asarray(particle).reshape(-1)
@@ -579,20 +648,12 @@ class StressSolver:
             if pid.size and pid.max() >= k:
                 raise ValueError(f"particle index {int(pid.max())} >= n_particles={k}")
             self._check_batch_memory(k, m)
-            loads = self.contact_loads(f, q, roles, vertices, edges)
-            el, fe = loads.elements, loads.forces
-            pe = pid[loads.contact]
-            imbs = imbalance.contact_imbalances(self.boundary, k, pe, el, fe, pid, f, q)
-            vals = fe / (self.boundary.lengths[el, None] * self.thickness)
-            import scipy.sparse as sp
-            Ts = sp.csr_matrix((vals.reshape(-1), (np.repeat(pe, 2),
-                                np.column_stack([2 * el, 2 * el + 1]).reshape(-1))),
-                               shape=(k, 2 * N))
-            K = self._operator(p, key)
-            sigma = np.asarray(Ts @ K.T)                              # (k, 3m)
-            if self._point_info(p, key).n_outside:                    # unloaded: NaN too
-                bad = ~np.repeat(self._point_info(p, key).inside, 3)
-                sigma[:, bad] = np.nan
+            if self.load_model != "paper":
+                sigma, imbs = self._contact_stress(p, key, f, q, pid, k, roles, vertices,
+                                                   edges, R_star, mu)
+            else:
+                sigma, imbs = self._paper_stress_many(p, key, f, q, pid, k, roles,
+                                                      vertices, edges)
         worst = [i for i, imb in enumerate(imbs)
                  if self.warn_imbalance is not None and imb.relative > self.warn_imbalance]
         if worst:
@@ -603,6 +664,22 @@ class StressSolver:
                 "stress is that of the balanced part", RuntimeWarning, stacklevel=2)
         sigma = sigma.reshape(k, m, 3)
         return (sigma, imbs) if return_info else sigma
+
+    def _paper_stress_many(self, p, key, f, q, pid, k, roles, vertices, edges):
+        """The paper's coupling for concatenated contacts: (k, 3m) and the imbalances."""
+        loads_ = self.contact_loads(f, q, roles, vertices, edges)
+        el, fe = loads_.elements, loads_.forces
+        pe = pid[loads_.contact]
+        imbs = imbalance.contact_imbalances(self.boundary, k, pe, el, fe, pid, f, q)
+        vals = fe / (self.boundary.lengths[el, None] * self.thickness)
+        import scipy.sparse as sp
+        Ts = sp.csr_matrix((vals.reshape(-1), (np.repeat(pe, 2),
+                            np.column_stack([2 * el, 2 * el + 1]).reshape(-1))),
+                           shape=(k, 2 * self.n_elements))
+        sigma = np.asarray(Ts @ self._operator(p, key).T)            # (k, 3m)
+        if self._point_info(p, key).n_outside:                        # unloaded: NaN too
+            sigma[:, ~np.repeat(self._point_info(p, key).inside, 3)] = np.nan
+        return sigma, imbs
 
     def _check_batch_memory(self, k, m):
         need = 8.0 * 3 * k * m
@@ -625,6 +702,8 @@ class StressSolver:
         -------
         (n, 2) ndarray
         """
+        if forces is not None:
+            self._require_paper("boundary_displacement()")
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
         return (self._XP[:, cols] @ vals).reshape(-1, 2)
@@ -644,6 +723,8 @@ class StressSolver:
         p = _as_points(points)
         key = self._key(p)
         self._check_points(p, key, outside, accuracy=False)
+        if forces is not None:
+            self._require_paper("displacement()")
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
         K = self._disp_ops.get(key)
@@ -652,7 +733,8 @@ class StressSolver:
             K = np.full((2 * p.shape[0], 2 * self.n_elements), np.nan, order="F")
             ok = np.nonzero(self._point_info(p, key).inside)[0]
             if ok.size:
-                Gi, Hi = assembly.displacement_operators(self.boundary, p[ok],
+                Gi, Hi = assembly.displacement_operators(self.boundary,
+                                                         self._eval_points(p)[ok],
                                                          self.nu_kernel, self.shear_modulus,
                                                          self.scheme, self.backend)
                 rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)

@@ -1,0 +1,274 @@
+"""Stress of contact-loaded particles with the ``point`` and ``hertz`` load models.
+
+``sigma = sum_c sigma_c + K t_R`` (:mod:`pybsem.bem.loads`): the particular half-plane
+fields of the contacts plus the BEM solution of the remainder traction ``t_R``, ``K`` the
+solver's traction-to-stress operator at the points.
+
+- ``point``: ``t_R`` comes from the per-shape table of point-force remainders
+  (:func:`pybsem.bem.loads.remainder_table`), so ``K t_R`` is a few columns of the cached
+  product ``K @ table`` per contact (6: three table positions, two force components).
+  Per particle the cost is O(points x contacts): those columns and the Flamant fields.
+- ``hertz``: ``t_R`` is integrated per contact (the patch size depends on the force) and
+  multiplies the whole of ``K``.
+
+All forces here are per unit thickness (N/m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import coupling, halfplane, imbalance, loads
+from .boundary import _as_points
+
+__all__ = ["ContactModelMethods", "ContactLoads", "effective_modulus", "point_table_loads", "point_stress",
+           "hertz_patches", "hertz_tractions", "hertz_stress", "hertz_half_widths", "sagitta", "pull_inside"]
+
+
+def effective_modulus(shear_modulus, poisson, plane="strain"):
+    """``E*`` of two like bodies: ``1/E* = 2 (1 - nu^2) / E`` (plane strain; plane
+    stress: ``E* = E / 2``), ``E = 2 G (1 + nu)``."""
+    E = 2.0 * shear_modulus * (1.0 + poisson)
+    return E / (2.0 * (1.0 - poisson ** 2)) if plane == "strain" else 0.5 * E
+
+
+class ContactLoads:
+    """Contacts of k particles placed on a boundary (forces per unit thickness).
+
+    Attributes
+    ----------
+    forces, at : (q, 2) ndarray
+        Forces (N/m) and given contact points (m).
+    particle : (q,) ndarray of int
+    n_particles : int
+    origins, elements, xi, moved : from :func:`pybsem.bem.loads.place_contacts`
+    """
+
+    def __init__(self, boundary, forces, at, particle, n_particles, backend="numba"):
+        self.forces = np.ascontiguousarray(forces, float)
+        self.at = np.ascontiguousarray(at, float)
+        self.particle = np.asarray(particle, np.int64)
+        self.n_particles = int(n_particles)
+        self.origins, self.elements, self.xi, self.moved = loads.place_contacts(
+            boundary, self.forces, self.at, backend=backend)
+
+    def data_imbalance(self):
+        """Per particle: (net force (k, 2), net moment (k,) about the origin at the given
+        contact points, sum of |F| (k,)), N/m."""
+        k, pid, f, q = self.n_particles, self.particle, self.forces, self.at
+        cf = np.zeros((k, 2))
+        np.add.at(cf, pid, f)
+        cm = np.zeros(k)
+        np.add.at(cm, pid, q[:, 0] * f[:, 1] - q[:, 1] * f[:, 0])
+        mag = np.zeros(k)
+        np.add.at(mag, pid, np.hypot(f[:, 0], f[:, 1]))
+        return cf, cm, mag
+
+
+def point_table_loads(cl, n_elements):
+    """Sparse (k, 6N) load on the columns of the remainder table."""
+    cols, vals = loads.table_columns(cl.elements, cl.xi, cl.forces)
+    return sp.csr_matrix((vals.reshape(-1), (np.repeat(cl.particle, 6), cols.reshape(-1))),
+                         shape=(cl.n_particles, 6 * n_elements))
+
+
+def point_stress(cl, points, R, n_elements, backend="numba"):
+    """``point`` model: stresses (k, 3m) of the particles, and their table loads.
+
+    ``R`` (3m, 6N) is ``K @ remainder_table`` at the points (NaN rows outside)."""
+    Ts = point_table_loads(cl, n_elements)
+    sigma = np.asarray(Ts @ R.T)
+    sigma += halfplane.flamant_stress_groups(points, cl.origins, cl.forces, cl.particle,
+                                             cl.n_particles, backend).reshape(
+                                                 cl.n_particles, -1)
+    return sigma, Ts
+
+
+def hertz_patches(cl, boundary, R_star, E_star, mu):
+    """Strips ``(contact, w, p0, q0)`` of every contact (:func:`loads.hertz_strips`);
+    contacts without a compressive normal force stay point forces (the returned mask)."""
+    n = boundary.normals[cl.elements]
+    t = boundary.tangents[cl.elements]
+    P = -(cl.forces * n).sum(1)
+    Q = (cl.forces * t).sum(1)
+    Rs = np.broadcast_to(np.asarray(R_star, float), P.shape)
+    strips, point = [], np.ones(P.size, bool)
+    for c in range(P.size):
+        for w, p0, q0 in loads.hertz_strips(float(P[c]), float(Q[c]), float(Rs[c]),
+                                            E_star, mu):
+            strips.append((c, w, p0, q0))
+            point[c] = False
+    return strips, point
+
+
+def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=None):
+    """``hertz`` model: remainder tractions (k, 2N), Pa."""
+    b = boundary
+    k, N = cl.n_particles, b.n_elements
+    strips, point = patches if patches is not None else hertz_patches(cl, b, R_star,
+                                                                      E_star, mu)
+    ef = loads.point_element_forces(b, cl.origins[point], cl.forces[point],
+                                    cl.particle[point], k, backend=backend)
+    for c, w, p0, q0 in strips:
+        ef[cl.particle[c]] += loads.strip_element_forces(b, cl.origins[c], cl.elements[c],
+                                                         w, p0, q0)
+    return (ef / b.lengths[None, :, None]).reshape(k, 2 * N)
+
+
+def hertz_stress(cl, boundary, points, K, R_star, mu, E_star, backend="numba"):
+    """``hertz`` model: stresses (k, 3m) and the remainder tractions (k, 2N)."""
+    b = boundary
+    k = cl.n_particles
+    strips, point = hertz_patches(cl, b, R_star, E_star, mu)
+    T = hertz_tractions(cl, b, R_star, mu, E_star, backend, (strips, point))
+    sigma = T @ K.T
+    sigma += halfplane.flamant_stress_groups(points, cl.origins[point], cl.forces[point],
+                                             cl.particle[point], k, backend).reshape(k, -1)
+    for c, w, p0, q0 in strips:
+        e = cl.elements[c]
+        sigma[cl.particle[c]] += halfplane.strip_stress(
+            points, cl.origins[c], b.tangents[e], -b.normals[e], w, p0, q0).reshape(-1)
+    return sigma, T
+
+
+def hertz_half_widths(cl, boundary, R_star, E_star):
+    """Hertz half-width of every contact (0 where it stays a point force), m."""
+    n = boundary.normals[cl.elements]
+    P = -(cl.forces * n).sum(1)
+    return np.where(P > 0, halfplane.hertz_half_width(P, np.asarray(R_star, float),
+                                                      E_star), 0.0)
+
+
+def sagitta(boundary):
+    """Largest gap between the vertex arcs and their chords, m (0 without arcs)."""
+    b = boundary
+    ev = getattr(b, "element_vertex", None)
+    if ev is None or not np.any(ev >= 0):
+        return 0.0
+    a = b.shape.sphero_radius
+    half = 0.5 * b.lengths[ev >= 0]
+    return float(np.max(a - np.sqrt(np.maximum(a * a - half * half, 0.0))))
+
+
+def pull_inside(boundary, points, reach, depth):
+    """Points outside the polygonal boundary by at most ``reach`` (the sliver between a
+    vertex arc and its chords, or the boundary itself) moved to ``depth`` inside their
+    closest boundary point; returns (points, mask of the moved ones)."""
+    from .assembly import closest_boundary_point
+    b = boundary
+    p = np.array(points, float)
+    d = b.signed_distance(p)
+    mv = (d > -depth) & (d <= reach)
+    if np.any(mv):
+        e, xi = closest_boundary_point(b, p[mv])
+        foot = b.starts[e] + (xi * b.lengths[e])[:, None] * b.tangents[e]
+        p[mv] = foot - depth * b.normals[e]
+    return p, mv
+
+
+class ContactModelMethods:
+    """The ``point`` and ``hertz`` load models' part of :class:`pybsem.StressSolver`
+    (uses its boundary, operators and settings)."""
+
+    def _eval_points(self, p):
+        """Where the stress of the points is evaluated: the points themselves, except
+        (``point``, ``hertz``) those on the BEM boundary or outside it within the true
+        particle, evaluated ``1e-6`` element lengths inside their closest boundary
+        point (the stress on the boundary)."""
+        if self.load_model == "paper":
+            return p
+        q, _ = pull_inside(self.boundary, p, np.inf,
+                                          1e-6 * self.element_length)
+        return q
+
+    def _require_paper(self, what):
+        if self.load_model != "paper":
+            raise ValueError(f"{what} with contact forces is the paper's coupling: it needs "
+                             f"load_model='paper' (this solver has {self.load_model!r}); "
+                             "per-element tractions (traction=) work with every model")
+
+    def _contact_arrays(self, traction, forces, at):
+        if traction is not None:
+            raise ValueError("give exactly one of traction= or forces= (with at=)")
+        if at is None:
+            raise ValueError("forces= needs at= (contact points)")
+        f, q = _as_points(forces, "forces"), _as_points(at, "at")
+        if f.shape != q.shape:
+            raise ValueError(f"forces {f.shape} and contact points {q.shape} differ in "
+                             "shape")
+        return f, q
+
+    def _contact_set(self, f, q, pid, k, roles, vertices, edges):
+        if roles is not None:
+            coupling.parse_roles(roles, f.shape[0], vertices, edges)      # validation
+        return ContactLoads(self.boundary, f / self.thickness, q, pid, k,
+                                           self.backend)
+
+    def _hertz_args(self, R_star, mu):
+        Rs = self.R_star if R_star is None else np.asarray(R_star, float)
+        if np.any(~(np.asarray(Rs) > 0)):
+            raise ValueError(f"R_star must be > 0, got {R_star!r}")
+        mu_ = self.mu if mu is None else float(mu)
+        if not mu_ >= 0:
+            raise ValueError(f"mu must be >= 0, got {mu!r}")
+        return Rs, mu_
+
+    def _contact_stress(self, p, key, f, q, pid, k, roles, vertices, edges, R_star, mu):
+        """``point``/``hertz``: stresses (k, 3m) of contact sets and their imbalances
+        (``force``, ``moment``: the net of the remainder load the BEM solves, i.e. of the
+        data up to the remainder's discretisation; ``contact_*``: of the data)."""
+        cl = self._contact_set(f, q, pid, k, roles, vertices, edges)
+        x = self._eval_points(p)
+        if self.load_model == "point":
+            sigma, Ts = point_stress(cl, x, self._remainder_operator(p, key),
+                                                    self.n_elements, self.backend)
+            v = np.asarray(Ts @ self._table_E.T)
+        else:
+            Rs, mu_ = self._hertz_args(R_star, mu)
+            sigma, T = hertz_stress(cl, self.boundary, x,
+                                                   self._operator(p, key), Rs, mu_,
+                                                   self.E_star, self.backend)
+            v = T @ self._E.T
+        return sigma, self._contact_imbalances(cl, v)
+
+    def _contact_imbalances(self, cl, v):
+        th = self.thickness
+        cf, cm, mag = cl.data_imbalance()
+        return [imbalance.make_imbalance(th * v[i], th * float(mag[i]), self.boundary.size,
+                                         th * cf[i], th * float(cm[i]))
+                for i in range(cl.n_particles)]
+
+    def _remainder_table(self):
+        if self._table is None:
+            self._table = loads.remainder_table(self.boundary, self.backend)
+            self._table_E = self._E @ self._table
+        return self._table
+
+    def _remainder_operator(self, p, key):
+        """``K @ remainder_table`` at the points (3m, 6N), cached like the operator."""
+        R = self._rem_ops.get(key)
+        if R is not None:
+            self._rem_ops.move_to_end(key)
+            return R
+        self._check_operator_memory(p.shape[0], 9, "point-load")
+        R = np.asfortranarray(self._operator(p, key) @ self._remainder_table())
+        self._rem_ops[key] = R
+        while len(self._rem_ops) > self.cache_size:
+            self._rem_ops.popitem(last=False)
+        return R
+
+    def _model_imbalance(self, forces, at, roles, vertices, edges, R_star, mu):
+        """:class:`LoadImbalance` of one contact set (``point``, ``hertz``)."""
+        f, q = self._contact_arrays(None, forces, at)
+        cl = self._contact_set(f, q, np.zeros(f.shape[0], np.int64), 1, roles,
+                               vertices, edges)
+        if self.load_model == "point":
+            self._remainder_table()
+            v = np.asarray(point_table_loads(cl, self.n_elements)
+                           @ self._table_E.T)
+        else:
+            Rs, mu_ = self._hertz_args(R_star, mu)
+            v = hertz_tractions(cl, self.boundary, Rs, mu_, self.E_star,
+                                self.backend) @ self._E.T
+        return self._contact_imbalances(cl, v)[0]
