@@ -120,3 +120,24 @@ def test_uniaxial_big_scales_the_bar(lmp, tmp_path):
     C = d.contacts
     assert C["fy"][C["partner"] == -5].sum() == pytest.approx(-6e5, rel=1e-5)
     assert C["fy"][C["partner"] == -3].sum() == pytest.approx(6e5, rel=0.01)
+
+
+@pytest.mark.parametrize("layout", ["hex", "square"])
+def test_uniaxial_lattice_sites_are_the_loop_sites(lmp, tmp_path, layout):
+    """-var sites lattice (one create_atoms, for big packings) puts the particles on the
+    sites of the default loop; the orientations (a hash of the position) lie in [0, 2 pi)
+    and differ from site to site."""
+    pos = {}
+    for sites in ("loop", "lattice"):
+        out = tmp_path / sites
+        lmp.run(f"include {REPO / 'inputs' / 'uniaxial.in'}\n", tmp_path, name=f"in.{sites}",
+                variables={"out": out, "shapes": REPO / "inputs" / "shapes.txt", "nx": 7,
+                           "nlayer": 4, "layout": layout, "sites": sites, "maxsteps": 0},
+                timeout=300).check()
+        d = read_dump(out / "uniaxial_octagon.dump")
+        p = np.c_[d.particles["x"], d.particles["y"]]
+        pos[sites] = p[np.lexsort(p.T[::-1])]
+        theta = d.particles["theta"]
+    assert len(pos["loop"]) == len(pos["lattice"]) == 28
+    np.testing.assert_allclose(pos["lattice"], pos["loop"], rtol=0, atol=1e-12)
+    assert theta.min() >= 0 and theta.max() < 2 * np.pi and len(set(np.round(theta, 9))) == 28
