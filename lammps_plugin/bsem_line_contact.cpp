@@ -60,7 +60,7 @@ static std::string line_label(const BsemLine &line)
 
 int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHistory *hist,
                                   const BsemLine &line, int i, const double *xy, int nv,
-                                  double a, bool disk, std::vector<ContactRecord> &records,
+                                  double a, bool disk, std::vector<ContactRecord> *records,
                                   double fsum[2], BsemExtreme &ext, const std::string &who)
 {
   Atom *atom = lmp->atom;
@@ -107,6 +107,8 @@ int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHis
     fsum[0] += F[0];
     fsum[1] += F[1];
 
+    n++;
+    if (!records) continue;
     ContactRecord rec;
     rec.id = atom->tag[i];
     rec.partner = -line.wall_id;
@@ -118,8 +120,7 @@ int LAMMPS_NS::bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHis
     rec.vertex = k;
     rec.edge = -1;
     rec.delta = delta;
-    records.push_back(rec);
-    n++;
+    records->push_back(rec);
   }
   return n;
 }

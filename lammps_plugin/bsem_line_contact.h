@@ -40,14 +40,14 @@ struct BsemExtreme {
 };
 
 // The contacts of local atom i with `line`: adds the forces and torques to atom->f and
-// atom->torque, appends one record per contact, adds the sum of the forces on the particle
+// atom->torque, appends one record per contact to *records (if not null), adds the sum of the forces on the particle
 // to fsum[2]. History (when the law has one): slots (partner -wall_id, code = vertex,
 // dir 0); the caller calls hist->end_step(i, -wall_id) after this. xy: the 2*nv global
 // core coordinates of atom i. Stops with an error (error->one) if the particle's centre is
 // on the wrong side of the line (`who` names the fix).
 int bsem_line_contacts(LAMMPS *lmp, const ContactLaw &law, ContactHistory *hist,
                        const BsemLine &line, int i, const double *xy, int nv, double a,
-                       bool disk, std::vector<ContactRecord> &records, double fsum[2],
+                       bool disk, std::vector<ContactRecord> *records, double fsum[2],
                        BsemExtreme &ext, const std::string &who);
 
 // Error (collective, error->all) if the centre of any local atom of the group is on the

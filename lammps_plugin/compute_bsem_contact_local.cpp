@@ -24,6 +24,7 @@ ComputeBsemContactLocal::ComputeBsemContactLocal(LAMMPS *lmp, int narg, char **a
     error->all(FLERR, "Illegal compute bsem/contact/local command: unknown keyword {} (it takes "
                       "no arguments)", arg[3]);
   local_flag = 1;
+  timeflag = 1;    // users announce their steps, at which the sources keep records
   size_local_cols = NCOL;
   size_local_rows = 0;
 }
@@ -49,6 +50,13 @@ void ComputeBsemContactLocal::compute_local()
   invoked_local = update->ntimestep;
   const int *mask = atom->mask;
   std::vector<BsemRecordSource> sources = bsem_record_sources(lmp);
+  for (const auto &src : sources)
+    if (src.step != update->ntimestep)
+      error->all(FLERR,
+                 "compute bsem/contact/local: the contact records of {} are from step {}, not "
+                 "the current step {}: use the compute from output that announces its steps "
+                 "(dump local, thermo, fix ave/*), or evaluate it after a run",
+                 src.name, src.step, update->ntimestep);
 
   // rows of records whose particle is a local atom of the group (records are of local atoms)
   std::unordered_set<tagint> ingroup;

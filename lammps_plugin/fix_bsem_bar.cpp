@@ -8,6 +8,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "neighbor.h"
 #include "update.h"
 #include "modify.h"
 #include "utils.h"
@@ -106,6 +107,7 @@ void FixBsemBar::init()
   bsem_walls(lmp, who);
   dtf = 0.5 * update->dt / mass;
   extreme = BsemExtreme();
+  demand.init(lmp);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -156,21 +158,37 @@ void FixBsemBar::post_force(int /*vflag*/)
   BsemLine line = bsem_make_line(BSEM_BAR, ybar);
   line.velocity[1] = vbar;
 
-  records.clear();
+  // contact records only for an evaluation that someone reads (contact_record_source.h)
+  const bool keep = demand.wanted(lmp);
+  if (keep) {
+    records.clear();
+    rec_step = update->ntimestep;
+  }
   double fsum[2] = {0.0, 0.0};
   int n = 0;
+  // history: compacted only for atoms with a contact now or at the last evaluation (as in
+  // fix bsem/wall); every atom at setup and after reneighbouring
+  const bool all_atoms = update->setupflag || update->whichflag != 1 || neighbor->ago == 0;
+  std::vector<int> previous;
+  previous.swap(touched);
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const BsemShape &sh = fshape->shape(fshape->shape_of(i));
     const double dc = line.N[0] * atom->x[i][0] + line.N[1] * atom->x[i][1] - line.offset;
-    if (dc < sh.bounding_radius || !(dc > 0.0)) {
+    const bool near = dc < sh.bounding_radius || !(dc > 0.0);
+    if (near) {
       xy.resize(2 * sh.nvertex);
       fshape->global_vertices(i, xy.data());
-      n += bsem_line_contacts(lmp, law, hist ? history : nullptr, line, i, xy.data(), sh.nvertex,
-                              sh.sphero_radius, sh.is_disk(), records, fsum, extreme, who);
+      const int m = bsem_line_contacts(lmp, law, hist ? history : nullptr, line, i, xy.data(),
+                                       sh.nvertex, sh.sphero_radius, sh.is_disk(),
+                                       keep ? &records : nullptr, fsum, extreme, who);
+      if (m) touched.push_back(i);
+      n += m;
     }
-    if (hist) history->end_step(i, -BSEM_BAR);
+    if (hist && (near || all_atoms)) history->end_step(i, -BSEM_BAR);
   }
+  if (hist && !all_atoms)
+    for (int i : previous) history->end_step(i, -BSEM_BAR);    // idempotent
   // the reaction on the bar: minus the sum of its contact forces on the particles
   double local[3] = {-fsum[0], -fsum[1], (double) n}, all[3];
   MPI_Allreduce(local, all, 3, MPI_DOUBLE, MPI_SUM, world);
@@ -181,7 +199,6 @@ void FixBsemBar::post_force(int /*vflag*/)
     fdamp = -damping * vbar;
     have_fdamp = true;
   }
-  rec_step = update->ntimestep;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -61,12 +61,14 @@ class FixBsemBar : public Fix, public ContactRecordSource {
   int ncontact;              // contacts with the bar (all ranks)
   std::vector<ContactRecord> records;
   bigint rec_step;
+  ContactRecordDemand demand;    // which evaluations keep records
   BsemExtreme extreme;
   FixBsemShape *fshape;
   ContactHistory *history;
   ContactLaw law;
   std::string who;    // "fix ID bsem/..." for messages
   std::vector<double> xy;
+  std::vector<int> touched;    // local atoms with a contact at the last evaluation
   double dtf;
 
   // the bar's viscous force -C v_bar, taken at the force evaluation (half-step velocity) and

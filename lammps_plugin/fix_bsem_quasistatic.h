@@ -14,12 +14,13 @@ FixStyle(bsem/quasistatic,FixBsemQuasistatic);
 #include "fix.h"
 
 #include "bsem_quasistatic.h"
+#include "contact_record_source.h"
 
 #include <string>
 
 namespace LAMMPS_NS {
 
-class FixBsemQuasistatic : public Fix {
+class FixBsemQuasistatic : public Fix, public ContactRecordConsumer {
  public:
   FixBsemQuasistatic(class LAMMPS *, int, char **);
   int setmask() override;
@@ -31,6 +32,11 @@ class FixBsemQuasistatic : public Fix {
 
   // "bsem/quasistatic/criteria" (dim 0): this fix's BsemQuasistaticCriteria
   void *extract(const char *, int &) override;
+  // with `dump FILE` not yet written: the records of every step it tests (every N)
+  bool wants_records(bigint step) override
+  {
+    return !dumpfile.empty() && !dump_written && step % nevery == 0;
+  }
 
  private:
   BsemQuasistaticCriteria criteria;    // thresholds in use, group, bar yes|no, cached state

@@ -7,6 +7,7 @@
 #include "atom.h"
 #include "domain.h"
 #include "error.h"
+#include "neighbor.h"
 #include "update.h"
 #include "utils.h"
 
@@ -91,6 +92,7 @@ void FixBsemWall::init()
   history = new ContactHistory(lmp);
   bsem_walls(lmp, who);    // error if another fix defines one of these walls
   extreme = BsemExtreme();
+  demand.init(lmp);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -116,12 +118,24 @@ void FixBsemWall::post_force(int /*vflag*/)
   const bool hist = law.has_history();
   if (hist) history->refresh();
 
-  records.clear();
+  // contact records only for an evaluation that someone reads (contact_record_source.h)
+  const bool keep = demand.wanted(lmp);
+  if (keep) {
+    records.clear();
+    rec_step = update->ntimestep;
+  }
   std::fill(fwall_local.begin(), fwall_local.end(), 0.0);
+  // history: only an atom with a contact now, or with one at the last evaluation, can hold
+  // slots of these walls (the others were forgotten then), so only those are compacted;
+  // every atom at the setup of a run and when atoms were exchanged or sorted (reneighbouring)
+  const bool all_atoms = update->setupflag || update->whichflag != 1 || neighbor->ago == 0;
+  std::vector<int> previous;
+  previous.swap(touched);
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const BsemShape &sh = fshape->shape(fshape->shape_of(i));
     bool have_xy = false;    // the core vertices, computed only for a particle near a wall
+    int ncontact = 0;
     for (size_t k = 0; k < walls.size(); k++) {
       const BsemLine &w = walls[k];
       // quick reject: no point of the particle within reach of the line
@@ -133,16 +147,21 @@ void FixBsemWall::post_force(int /*vflag*/)
           fshape->global_vertices(i, xy.data());
           have_xy = true;
         }
-        bsem_line_contacts(lmp, law, hist ? history : nullptr, w, i, xy.data(), sh.nvertex,
-                           sh.sphero_radius, sh.is_disk(), records, fsum, extreme, who);
+        ncontact += bsem_line_contacts(lmp, law, hist ? history : nullptr, w, i, xy.data(),
+                                       sh.nvertex, sh.sphero_radius, sh.is_disk(),
+                                       keep ? &records : nullptr, fsum, extreme, who);
       }
-      if (hist) history->end_step(i, -w.wall_id);
+      if (hist && (have_xy || all_atoms)) history->end_step(i, -w.wall_id);
       // the force on the wall is minus the force on the particle
       fwall_local[2 * k] -= fsum[0];
       fwall_local[2 * k + 1] -= fsum[1];
     }
+    if (ncontact) touched.push_back(i);
   }
-  rec_step = update->ntimestep;
+  // end_step is idempotent: an atom compacted above is left as it is
+  if (hist && !all_atoms)
+    for (int i : previous)
+      for (const auto &w : walls) history->end_step(i, -w.wall_id);
   reduced_step = -1;
 }
 

@@ -46,6 +46,7 @@ class FixBsemWall : public Fix, public ContactRecordSource {
   std::vector<BsemLine> walls;
   std::vector<ContactRecord> records;
   bigint rec_step;
+  ContactRecordDemand demand;    // which evaluations keep records
   std::vector<double> fwall_local, fwall;    // force on each wall (2 per wall): this rank, all
   bigint reduced_step;                       // step at which fwall was summed (-1: not yet)
   BsemExtreme extreme;
@@ -54,6 +55,7 @@ class FixBsemWall : public Fix, public ContactRecordSource {
   ContactLaw law;
   std::string who;    // "fix ID bsem/..." for messages
   std::vector<double> xy;    // scratch: global core coordinates of one atom
+  std::vector<int> touched;  // local atoms with a contact at the last evaluation
 };
 
 }    // namespace LAMMPS_NS

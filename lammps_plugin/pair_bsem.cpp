@@ -161,6 +161,7 @@ void PairBsem::init_style()
   history = new ContactHistory(lmp);
 
   neighbor->add_request(this, NeighConst::REQ_SIZE);
+  demand.init(lmp);
 }
 
 void PairBsem::check_time_step()
@@ -276,8 +277,12 @@ void PairBsem::build_vertex_cache()
 void PairBsem::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
-  records.clear();
-  records_at = update->ntimestep;
+  // contact records only for an evaluation that someone reads (contact_record_source.h)
+  const bool keep = demand.wanted(lmp);
+  if (keep) {
+    records.clear();
+    records_at = update->ntimestep;
+  }
 
   double **x = atom->x;
   double **v = atom->v;
@@ -379,6 +384,7 @@ void PairBsem::compute(int eflag, int vflag)
           n_extreme++;
           worst_ratio = std::max(worst_ratio, c.delta / amin);
         }
+        if (!keep) return;
         const BsemShape &shA = c.dir ? shQ : shP;
         const BsemShape &shB = c.dir ? shP : shQ;
         if (Alocal) {
@@ -444,7 +450,7 @@ void PairBsem::compute(int eflag, int vflag)
 
   if (hist)
     for (int i = 0; i < nlocal; i++) history->end_step(i, 1.0);
-  records_hash = state_hash();
+  if (keep) records_hash = state_hash();
 }
 
 void PairBsem::write_restart(FILE *fp)

@@ -62,6 +62,7 @@ class PairBsem : public Pair, public ContactRecordSource {
   FixBsemShape *fshape;
   ContactHistory *history;
   std::vector<ContactRecord> records;
+  ContactRecordDemand demand;    // which evaluations keep records
 
   // global core coordinates of every local and ghost atom for the current evaluation
   std::vector<double> vxy;       // interleaved x, y

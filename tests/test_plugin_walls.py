@@ -236,3 +236,74 @@ print "T3 $(f_w[1]:%.17g)"
            if l[:2] in ("T1", "T2", "T3") and len(l.split()) == 2}
     assert abs(val["T1"]) > 1.0            # the sliding disk loaded its tangential spring
     assert val["T2"] == 0.0 and val["T3"] == 0.0
+
+
+def test_wall_history_forgotten_between_bounces_matches_reference(lmp, tmp_path):
+    """A spinning disk and a square bouncing around a box of four walls with friction, no
+    reneighbouring during the run (large skin): each wall contact starts its tangential
+    spring from zero, as in the reference DEM (which forgets a contact's history the step
+    it opens). The walls compact the history only for atoms in contact now or at the last
+    evaluation, so a stale spring would show here."""
+    dem = pytest.importorskip("pybsem.dem")
+    write_shapes(tmp_path)
+    n = 60000
+    script = (header((0.0, 0.06, 0.0, 0.06))
+              + particles([(0.015, 0.02, DISK, 0.0, 3.0, 1.9, 40.0),
+                           (0.04, 0.04, SQUARE, 0.3, -2.6, 3.3, -25.0)])
+              + physics(kn=1e8, mu=3.0, dt=1e-6) + """neighbor 0.06 bin
+fix w all bsem/wall xlo 0.0 xhi 0.06 ylo 0.0 yhi 0.06
+run 0
+write_contact_dump c0.dump
+""" + f"run {n}\n" + """write_contact_dump c1.dump
+""")
+    r = lmp.run(script, tmp_path).check()
+    assert "Neighbor list builds = 0" in r.output
+    d0 = read_dump(tmp_path / "c0.dump")
+    d1 = read_dump(tmp_path / "c1.dump")
+    scene = dem.Scene.from_dump(d0, dt=1e-6, backend="numba")
+    scene.setup()
+    nwall = 0
+    for _ in range(n // 100):
+        scene.step(100)
+        nwall += int(np.sum(np.asarray(scene.result().contacts["partner"]) < 0))
+    assert nwall >= 20    # several wall contacts on the way (sampled every 100 steps)
+    P = d1.particles
+    order = np.argsort(scene.ids)
+    for col, ref in (("x", scene.positions[order, 0]), ("y", scene.positions[order, 1]),
+                     ("vx", scene.velocity[order, 0]), ("vy", scene.velocity[order, 1]),
+                     ("omega", scene.omega[order])):
+        assert np.allclose(P[col], ref, rtol=1e-8, atol=1e-12), col
+
+
+def test_contact_local_at_steps_inside_a_run(lmp, tmp_path):
+    """compute bsem/contact/local used by dump local every 3 steps of a 10-step run: the rows
+    at step 6 (not the setup, not the run's last step: the records are kept because the dump
+    announced the step) equal the CONTACTS of write_contact_dump after a separate run 6."""
+    write_shapes(tmp_path)
+    FY = -1000.0
+    body = (header((-0.05, 0.05, -0.05, 0.05))
+            + particles([(0.0, DISK_R - 1e-5, DISK, 0.0, 0.3, 0.0, 5.0)])
+            + physics(kn=KN, zeta=0.5, dt=1e-5) + f"""fix w all bsem/wall ylo 0.0
+fix bar all bsem/bar y {2 * DISK_R - 1e-5!r} force {FY!r} mass 1.0 damping 3000
+""")
+    r = lmp.run(body + """compute cl all bsem/contact/local
+dump dl all local 3 local.txt index c_cl[1] c_cl[2] c_cl[3] c_cl[4] c_cl[5] c_cl[6] c_cl[7] c_cl[8] c_cl[9] c_cl[10]
+dump_modify dl format float %.17g
+run 10
+""", tmp_path).check()
+    (tmp_path / "b").mkdir()
+    write_shapes(tmp_path / "b")
+    lmp.run(body + "run 6\nwrite_contact_dump c6.dump\n", tmp_path / "b").check()
+    lines = (tmp_path / "local.txt").read_text().splitlines()
+    k = [i for i, l in enumerate(lines) if l.startswith("ITEM: TIMESTEP")]
+    at6 = [i for i in k if lines[i + 1].strip() == "6"][0]
+    start = next(i for i in range(at6, len(lines)) if lines[i].startswith("ITEM: ENTRIES")) + 1
+    end = min([i for i in k if i > at6] + [len(lines)])
+    rows = np.array([[float(x) for x in l.split()[1:]] for l in lines[start:end] if l.strip()])
+    rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))]
+    d = read_dump(tmp_path / "b" / "c6.dump")
+    C = d.contacts
+    assert rows.shape[0] == len(C["id"]) == 2
+    ref = np.column_stack([C["id"], C["partner"], C["px"], C["py"], C["fx"], C["fy"]])
+    ref = ref[np.lexsort((ref[:, 1], ref[:, 0]))]
+    assert np.array_equal(rows[:, :6], ref)
