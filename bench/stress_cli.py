@@ -24,6 +24,7 @@ import json
 import math
 import os
 import re
+import resource
 import shlex
 import shutil
 import statistics
@@ -127,15 +128,18 @@ def run_stress(dump, ranks, out, cache):
     if ranks > 1:
         cmd = shlex.split(os.environ.get("MPIEXEC", "mpiexec")) + ["-n", str(ranks)] + cmd
     load = os.getloadavg()[0]
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
     txt = p.stdout + p.stderr
     m = SUMMARY.search(txt)
     if p.returncode != 0 or not m:
         raise RuntimeError(f"{' '.join(cmd)}: {txt[-1500:]}")
     npts = int(m.group(4).split(",")[0])
-    r = dict(ranks=ranks, wall_s=wall, load=load, particles=int(m.group(2)), points=npts,
+    r = dict(ranks=ranks, wall_s=wall, cpu_s=cpu, load=load, particles=int(m.group(2)), points=npts,
              total_s=float(m.group(5)), peak_mib=int(m.group(8)),
              bytes=os.path.getsize(out))
     r.update({f"{k}_s": float(v) for k, v in PHASE.findall(m.group(7))})
@@ -158,10 +162,12 @@ def table(res):
            f"{res['load_start']:.1f} at the start, {res['load_end']:.1f} at the end (other "
            "work shared the 2 cores: wall times vary accordingly). Default options; "
            "times from the command's summary line, median of the warm runs (cold: the first "
-           "run, operator built); peak memory of the largest rank.", "",
+           "run, operator built); CPU: user + system time of all the run's processes (less "
+           "sensitive to the load than the wall time); peak memory of the largest rank.", "",
            "| particles | ranks | total, cold | total, warm | reading | operators (warm) | "
-           "particles | writing | 2 ranks / 1 rank (warm) | peak memory | bytes per point |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "particles | writing | CPU (warm) | 2 ranks / 1 rank (warm) | peak memory | "
+           "bytes per point |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for n, case in sorted(res["cases"].items(), key=lambda kv: int(kv[0])):
         one = None
         for nr in ("1", "2"):
@@ -171,14 +177,15 @@ def table(res):
             warm = runs[1:] or runs
             med = {k: statistics.median(r[k] for r in warm)
                    for k in ("total_s", "reading_s", "operators_s", "particles_s",
-                             "writing_s", "peak_mib", "bytes_per_point")}
+                             "writing_s", "cpu_s", "peak_mib", "bytes_per_point")}
             if nr == "1":
                 one = med["total_s"]
             ratio = f"{one / med['total_s']:.2f}x" if nr == "2" and one else ""
             out.append(f"| {int(n):,} | {nr} | {runs[0]['total_s']:.1f} s | "
                        f"{med['total_s']:.1f} s | {med['reading_s']:.1f} s | "
                        f"{med['operators_s']:.2f} s | {med['particles_s']:.1f} s | "
-                       f"{med['writing_s']:.1f} s | {ratio} | {med['peak_mib']:.0f} MiB | "
+                       f"{med['writing_s']:.1f} s | {med['cpu_s']:.1f} s | {ratio} | "
+                       f"{med['peak_mib']:.0f} MiB | "
                        f"{med['bytes_per_point']:.1f} |")
     return "\n".join(out)
 
@@ -217,7 +224,8 @@ def main(argv=None):
                 log(f"{n} particles, {nr} rank(s), run {rep}: {r['total_s']:.1f} s "
                     f"(reading {r.get('reading_s')}, operators {r.get('operators_s')}, "
                     f"particles {r.get('particles_s')}, writing {r.get('writing_s')}), peak "
-                    f"{r['peak_mib']} MiB, {r['bytes_per_point']:.1f} B/point, load "
+                    f"{r['peak_mib']} MiB, {r['bytes_per_point']:.1f} B/point, CPU "
+                    f"{r['cpu_s']:.1f} s, load "
                     f"{r['load']:.1f}")
     res["load_end"] = os.getloadavg()[0]
     os.makedirs(os.path.dirname(a.output), exist_ok=True)

@@ -170,10 +170,20 @@ class _Run:
         self.legacy_dumps = []
 
     # -- collective steps ---------------------------------------------------------------
+    def wait_all(self):
+        """Wait for every rank, sleeping rather than polling (an MPI collective spins a
+        core while it waits: on a busy machine that core is the other rank's)."""
+        if self.comm is None:
+            return
+        req = self.comm.Ibarrier()
+        while not req.Test():
+            time.sleep(0.002)
+
     def agree(self, exc=None):
         """Every rank learns the first failure of any rank (raises :class:`_Stop`)."""
         fail = None if exc is None else _as_failure(exc)
         if self.comm is not None:
+            self.wait_all()
             fails = [x for x in self.comm.allgather(fail) if x is not None]
             fail = fails[0] if fails else None
         if fail is not None:
@@ -192,7 +202,10 @@ class _Run:
         return out
 
     def bcast(self, obj, root=0):
-        return obj if self.comm is None else self.comm.bcast(obj, root=root)
+        if self.comm is None:
+            return obj
+        self.wait_all()
+        return self.comm.bcast(obj, root=root)
 
     # -- set-up --------------------------------------------------------------------------
     def setup(self):
@@ -435,6 +448,7 @@ class _Run:
         """Rank 0 collects the other ranks' notes, messages, counts (and format 1's
         results)."""
         mine = (self.notes, self.messages, self.stats, self.batches, self.legacy)
+        self.wait_all()
         parts = [mine] if self.comm is None else self.comm.gather(mine, root=0)
         if self.rank != 0:
             return
@@ -499,6 +513,7 @@ class _Run:
     def summary(self, pngs):
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # MiB (Linux: KiB)
         if self.comm is not None:
+            self.wait_all()
             rss = max(self.comm.gather(rss, root=0) or [rss])
         if self.rank != 0 or self.args.quiet:
             return
