@@ -247,15 +247,17 @@ class Spheropolygon:
 
         Uses the clamped projection of ``contact-model.md`` section 2.
         """
-        return np.argmin(self._edge_distances(_as_points(points)), axis=1)
+        return np.argmin(self.edge_distances(_as_points(points)), axis=1)
 
-    def _edge_distances(self, p):
-        """(m, n) distances of points p (m, 2) to the core edges (clamped projection)."""
+    def edge_distances(self, p):
+        """(m, n) distances of points p (m, 2) to the core edges (the clamped projection
+        of ``contact-model.md`` section 2)."""
         A = self.vertices
         d = self.edge_tangents * self.edge_lengths[:, None]
         rel = p[:, None, :] - A[None, :, :]
         t = np.clip((rel * d[None]).sum(-1) / (self.edge_lengths ** 2)[None], 0.0, 1.0)
-        return np.hypot(*(rel - t[..., None] * d[None]).transpose(2, 0, 1))
+        Y = A[None] + t[..., None] * d[None]
+        return np.hypot(*(p[:, None, :] - Y).transpose(2, 0, 1))
 
     def in_core(self, points):
         """Bool mask: inside the core polygon (or on its boundary)."""
@@ -268,7 +270,7 @@ class Spheropolygon:
         """Distance of points to the core polygon, m (0 inside it): the spheropolygon is
         where it is at most the sphero-radius."""
         p = _as_points(points)
-        return np.where(self.in_core(p), 0.0, self._edge_distances(p).min(axis=1))
+        return np.where(self.in_core(p), 0.0, self.edge_distances(p).min(axis=1))
 
 
 class Disk:

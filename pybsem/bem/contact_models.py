@@ -171,15 +171,15 @@ class ContactModelMethods:
     """The ``point`` and ``hertz`` load models' part of :class:`pybsem.StressSolver`
     (uses its boundary, operators and settings)."""
 
-    def _eval_points(self, p):
-        """Where the stress of the points is evaluated: the points themselves, except
-        (``point``, ``hertz``) those on the BEM boundary or outside it within the true
-        particle, evaluated ``1e-6`` element lengths inside their closest boundary
-        point (the stress on the boundary)."""
+    def evaluation_points(self, points):
+        """Where the stress of the points is evaluated (m, 2): the points themselves,
+        except (``point``, ``hertz``) those on the BEM boundary or outside it within the
+        true particle (between a vertex arc and its chords), evaluated ``1e-6`` element
+        lengths inside their closest boundary point: the stress on the boundary."""
+        p = _as_points(points)
         if self.load_model == "paper":
             return p
-        q, _ = pull_inside(self.boundary, p, np.inf,
-                                          1e-6 * self.element_length)
+        q, _ = pull_inside(self.boundary, p, np.inf, 1e-6 * self.element_length)
         return q
 
     def _require_paper(self, what):
@@ -219,7 +219,7 @@ class ContactModelMethods:
         (``force``, ``moment``: the net of the remainder load the BEM solves, i.e. of the
         data up to the remainder's discretisation; ``contact_*``: of the data)."""
         cl = self._contact_set(f, q, pid, k, roles, vertices, edges)
-        x = self._eval_points(p)
+        x = self.evaluation_points(p)
         if self.load_model == "point":
             sigma, Ts = point_stress(cl, x, self._remainder_operator(p, key),
                                                     self.n_elements, self.backend)

@@ -173,12 +173,7 @@ def _closest_edges(shape, p, tol):
     within ``tol`` (m) of the point's smallest one, weighted ``1 / (number of tied
     edges)``.
     """
-    A = shape.vertices
-    d = shape.edge_tangents * shape.edge_lengths[:, None]
-    rel = p[:, None, :] - A[None, :, :]
-    t = np.clip((rel * d[None]).sum(-1) / (shape.edge_lengths ** 2)[None], 0.0, 1.0)
-    Y = A[None] + t[..., None] * d[None]
-    dist = np.hypot(*(p[:, None, :] - Y).transpose(2, 0, 1))
+    dist = shape.edge_distances(p)
     tied = dist <= dist.min(axis=1, keepdims=True) + tol
     row, edge = np.nonzero(tied)
     w = 1.0 / tied.sum(axis=1)[row]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import os
 
-__all__ = ["available_memory", "dense_memory", "round_up", "GIB"]
+__all__ = ["available_memory", "dense_memory", "round_up", "GIB", "MemoryChecks"]
 
 GIB = float(2 ** 30)
 
@@ -111,3 +111,50 @@ def dense_memory(n_elements, scheme="quadratic", regularisation="bordered"):
     return float(max(8 * (a * a + a * c) + 2 * n * N,
                      8 * (2 * a * a + a * c) + a * a,
                      8 * (a * a + 2 * a * c) + a * c))
+
+
+class MemoryChecks:
+    """The memory guards of :class:`pybsem.StressSolver` (``docs/bem.md`` section 9): the
+    dense set-up, the point operators and the batch results against the solver's
+    ``_memory_limit()``."""
+
+    def _check_setup_memory(self):
+        b = self.boundary
+        N = b.n_elements
+        need = dense_memory(N, self.scheme, self.regularisation)
+        limit, src = self._memory_limit()
+        if limit is None or need <= limit:
+            return
+        # memory ~ N^2: the element length that fits (10 % margin)
+        n_fit = max(3, int(N * math.sqrt(limit / need) / 1.1))
+        h_fit = round_up(float(b.lengths.sum()) / n_fit)
+        raise ValueError(
+            f"{N} boundary elements ({self.scheme} scheme) need ~{need / GIB:.3g} GiB for "
+            f"the dense BEM, more than the {limit / GIB:.3g} GiB of the {src} limit; pass "
+            f"a larger element_length= (now {self.element_length:.3g} m; about "
+            f"{h_fit:.2g} m gives ~{n_fit} elements) or max_memory= (bytes, "
+            "float('inf') for no check) to override")
+
+    def _check_operator_memory(self, m, rows_per_point, what):
+        N = self.n_elements
+        n2 = self._XP.shape[0]
+        chunk = min(m, 256)
+        need = 8.0 * (rows_per_point * m * 2 * N
+                      + 3 * rows_per_point * chunk * (2 * N + n2))
+        limit, src = self._memory_limit()
+        if limit is None or need <= limit:
+            return
+        m_fit = max(1, int(limit / (8.0 * rows_per_point * 2 * N) / 1.1))
+        raise ValueError(
+            f"the {what} operator at {m} points x {N} elements needs ~{need / GIB:.3g} "
+            f"GiB, more than the {limit / GIB:.3g} GiB of the {src} limit; evaluate the "
+            f"points in batches of at most ~{m_fit} (or pass max_memory= to override)")
+
+    def _check_batch_memory(self, k, m):
+        need = 8.0 * 3 * k * m
+        limit, src = self._memory_limit()
+        if limit is not None and need > limit:
+            raise ValueError(
+                f"the stresses of {k} particles at {m} points need ~{need / GIB:.3g} "
+                f"GiB, more than the {limit / GIB:.3g} GiB of the {src} limit; split the "
+                "particles into batches (or pass max_memory= to override)")

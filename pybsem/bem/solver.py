@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -38,7 +37,7 @@ from . import assembly, contact_models, coupling, loads, regularise
 from .boundary import Disk, Spheropolygon, _as_points
 from . import imbalance
 from .imbalance import LoadImbalance
-from .memory import GIB, available_memory, dense_memory, round_up
+from .memory import MemoryChecks, available_memory, dense_memory
 
 __all__ = ["StressSolver", "LoadImbalance", "AccuracyWarning", "OutsideWarning",
            "available_memory", "dense_memory"]
@@ -62,7 +61,7 @@ class _PointInfo:
     n_untrusted: int
 
 
-class StressSolver(contact_models.ContactModelMethods):
+class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
     """BEM stress solver for one particle shape under a pure traction load.
 
     Parameters
@@ -219,38 +218,6 @@ class StressSolver(contact_models.ContactModelMethods):
         avail, src = available_memory()
         return avail, src
 
-    def _check_setup_memory(self):
-        b = self.boundary
-        N = b.n_elements
-        need = dense_memory(N, self.scheme, self.regularisation)
-        limit, src = self._memory_limit()
-        if limit is None or need <= limit:
-            return
-        # memory ~ N^2: the element length that fits (10 % margin)
-        n_fit = max(3, int(N * math.sqrt(limit / need) / 1.1))
-        h_fit = round_up(float(b.lengths.sum()) / n_fit)
-        raise ValueError(
-            f"{N} boundary elements ({self.scheme} scheme) need ~{need / GIB:.3g} GiB for "
-            f"the dense BEM, more than the {limit / GIB:.3g} GiB of the {src} limit; pass "
-            f"a larger element_length= (now {self.element_length:.3g} m; about "
-            f"{h_fit:.2g} m gives ~{n_fit} elements) or max_memory= (bytes, "
-            "float('inf') for no check) to override")
-
-    def _check_operator_memory(self, m, rows_per_point, what):
-        N = self.n_elements
-        n2 = self._XP.shape[0]
-        chunk = min(m, 256)
-        need = 8.0 * (rows_per_point * m * 2 * N
-                      + 3 * rows_per_point * chunk * (2 * N + n2))
-        limit, src = self._memory_limit()
-        if limit is None or need <= limit:
-            return
-        m_fit = max(1, int(limit / (8.0 * rows_per_point * 2 * N) / 1.1))
-        raise ValueError(
-            f"the {what} operator at {m} points x {N} elements needs ~{need / GIB:.3g} "
-            f"GiB, more than the {limit / GIB:.3g} GiB of the {src} limit; evaluate the "
-            f"points in batches of at most ~{m_fit} (or pass max_memory= to override)")
-
     def __repr__(self):
         return (f"StressSolver({self.shape!r}, n_elements={self.n_elements}, "
                 f"scheme={self.scheme!r}, plane={self.plane!r})")
@@ -282,7 +249,7 @@ class StressSolver(contact_models.ContactModelMethods):
         ``load_model="paper"``: strictly inside the BEM boundary (points within ``1e-10``
         element lengths of it count as outside). ``"point"``, ``"hertz"``: inside the true
         particle or on its boundary; points between a vertex arc and its chords, or on
-        the boundary, are evaluated on the BEM boundary (:meth:`_eval_points`).
+        the boundary, are evaluated on the BEM boundary (:meth:`evaluation_points`).
         """
         p = _as_points(points)
         strict = self.boundary.contains(p, margin=1e-10 * self.element_length)
@@ -295,10 +262,14 @@ class StressSolver(contact_models.ContactModelMethods):
         return strict | body
 
     def trusted(self, points):
-        """Bool mask: where the paper trusts the stress (section 2.3.2).
+        """Bool mask: where the stress is trusted.
 
-        Spheropolygon: inside the core polygon (boundary included). Disk: inside the
-        radius ``R - l/2`` (``l`` the element length).
+        ``load_model="paper"`` or ``scheme="constant"``: the paper's rule (section
+        2.3.2): inside the core polygon (boundary included) for a spheropolygon, inside
+        the radius ``R - l/2`` (``l`` the element length) for a disk. ``"point"`` and
+        ``"hertz"`` with a continuous scheme: wherever the stress is defined
+        (:meth:`inside`, the whole particle with its boundary; accuracy by depth in
+        ``docs/bem.md``, section 10).
 
         Parameters
         ----------
@@ -306,6 +277,8 @@ class StressSolver(contact_models.ContactModelMethods):
             Local frame, m.
         """
         p = _as_points(points)
+        if self.load_model != "paper" and self.scheme != "constant":
+            return self.inside(p)
         if isinstance(self.shape, Disk):
             return np.hypot(p[:, 0], p[:, 1]) <= self.shape.radius - 0.5 * self.element_length
         return self.shape.in_core(p)
@@ -401,7 +374,7 @@ class StressSolver(contact_models.ContactModelMethods):
         # column-major: a particle reads only the columns of its loaded elements
         K = np.full((3 * p.shape[0], 2 * N), np.nan, order="F")
         ok = np.nonzero(self._point_info(p, key).inside)[0]
-        q = self._eval_points(p)
+        q = self.evaluation_points(p)
         for s in range(0, ok.size, chunk):
             idx = ok[s:s + chunk]
             Dm, Sm = assembly.interior_operators(self.boundary, q[idx], self.nu_kernel,
@@ -681,15 +654,6 @@ class StressSolver(contact_models.ContactModelMethods):
             sigma[:, ~np.repeat(self._point_info(p, key).inside, 3)] = np.nan
         return sigma, imbs
 
-    def _check_batch_memory(self, k, m):
-        need = 8.0 * 3 * k * m
-        limit, src = self._memory_limit()
-        if limit is not None and need > limit:
-            raise ValueError(
-                f"the stresses of {k} particles at {m} points need ~{need / GIB:.3g} "
-                f"GiB, more than the {limit / GIB:.3g} GiB of the {src} limit; split the "
-                "particles into batches (or pass max_memory= to override)")
-
     def boundary_displacement(self, traction=None, *, forces=None, at=None, roles=None,
                               vertices=None, edges=None):
         """Displacement at the displacement nodes (:attr:`displacement_nodes`), m.
@@ -734,7 +698,7 @@ class StressSolver(contact_models.ContactModelMethods):
             ok = np.nonzero(self._point_info(p, key).inside)[0]
             if ok.size:
                 Gi, Hi = assembly.displacement_operators(self.boundary,
-                                                         self._eval_points(p)[ok],
+                                                         self.evaluation_points(p)[ok],
                                                          self.nu_kernel, self.shear_modulus,
                                                          self.scheme, self.backend)
                 rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)
