@@ -75,7 +75,7 @@ def test_command_line_weibull_particles(tmp_path, plugin_adds_shapes):
      "argument --criterion: invalid choice: 'vonmises'"),
     (["--single"], "a strength is needed"),
     (["--single", "--strength", "1e6", "--weibull-m", "3"], "either --strength or"),
-    (["--strength", "1e6"], "the following arguments are required: --single"),
+    (["--strength", "1e6"], "give either an INPUT file (packing mode) or --single"),
     (["--single", "--strength", "1e6", "--diameter", "0"], "--diameter must be > 0"),
 ])
 def test_bad_input(args, message, tmp_path, capsys):
@@ -92,7 +92,8 @@ def test_help_says_what_is_implemented(capsys):
         main(["--help"])
     assert exc.value.code == 0
     text = capsys.readouterr().out
-    assert "Single-particle crushing test" in text and "not implemented yet" in text
+    assert "Single-particle crushing test, --single" in text and "Packing mode, INPUT" in text
+    assert "serial" in text
     for opt in ("--strength", "--weibull-m", "--criterion", "--stress-step", "--plot"):
         assert opt in text
 

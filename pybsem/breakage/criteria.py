@@ -10,6 +10,7 @@ Public API::
     characteristic_stress(criterion, forces, at, area, thickness, sigma=None, points=None)
         -> Criterion(value, point, normal)
     tensile_bound(forces, at, normals, area, thickness, delta, disk, c_poly) -> float  (eqs. 6, 7)
+    outward_normals(vertices, points) -> (k, 2)    # the normals the bound needs
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from ..frames import principal_stresses
 
 __all__ = ["CRITERIA", "Criterion", "check_criterion", "love_weber", "characteristic_stress",
-           "tensile_bound", "C_POLY"]
+           "tensile_bound", "outward_normals", "C_POLY"]
 
 CRITERIA = ("bem", "average", "octahedral", "max-force")
 
@@ -148,3 +149,26 @@ def tensile_bound(forces, at, normals, area, thickness=1.0, delta=None, disk=Fal
     c = 1.0 if disk else float(c_poly)
     return c * (float(np.sum(np.maximum(0.0, -fn))) / (math.pi * d * t)
                 + float(np.sum(np.abs(ft))) / (math.pi * delta * t))
+
+
+def outward_normals(vertices, points) -> np.ndarray:
+    """Unit outward normals (k, 2) of a spheropolygon at contact ``points`` (k, 2), local
+    frame: the direction from the closest point of the core (``vertices`` (n, 2), a disk's
+    single vertex) to each point. For the screening bound's N_c and T_c."""
+    v = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if v.shape[0] == 1:
+        d = p - v[0]
+    else:
+        a, b = v, np.roll(v, -1, axis=0)
+        e = b - a
+        t = np.clip(np.einsum("kmj,mj->km", p[:, None, :] - a[None], e) / np.sum(e * e, 1),
+                    0.0, 1.0)
+        foot = a[None] + t[..., None] * e[None]                      # (k, n, 2)
+        dist = np.hypot(p[:, None, 0] - foot[..., 0], p[:, None, 1] - foot[..., 1])
+        near = foot[np.arange(p.shape[0]), np.argmin(dist, axis=1)]
+        d = p - near
+    r = np.hypot(d[:, 0], d[:, 1])
+    if np.any(r == 0.0):
+        raise ValueError("a contact point on the core boundary has no outward normal")
+    return d / r[:, None]

@@ -1,8 +1,8 @@
 """python -m pybsem.crush: crushing tests driven through LAMMPS (docs/breakage.md).
 
-Implemented: ``--single``, the single-particle test of :mod:`pybsem.crush.single`, for one
-particle or many (``--n``, strengths from a Weibull distribution or one deterministic
-strength). The packing mode (a LAMMPS input with walls and a bar) is not implemented yet.
+Two modes, both serial (one rank): ``--single``, the single-particle test of
+:mod:`pybsem.crush.single` (one particle or many, ``--n``), and ``INPUT``, the crushing of a
+packing defined by a LAMMPS input (:mod:`pybsem.crush.packing`, ``inputs/crushing.in``).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -24,6 +25,13 @@ from ..breakage.weibull import Deterministic, Weibull, fit_modulus
 
 PROG = "python -m pybsem.crush"
 
+EVENT_COLUMNS = ["level", "bar_force", "cycle", "particle", "criterion_value", "strength",
+                 "crack_x", "crack_y", "normal_x", "normal_y", "fragments", "area_parent",
+                 "area_minus", "area_plus", "density_factor", "shapes"]
+LEVEL_COLUMNS = ["level", "bar_force", "bar_stress", "void_ratio", "particles", "mass",
+                 "broken", "cycles", "evaluated_so_far", "screened_so_far", "width", "height",
+                 "solid_area"]
+
 COLUMNS = ["particle", "strength", "broke", "level", "brazilian_stress", "bar_reaction",
            "criterion", "criterion_value", "crack_x", "crack_y", "normal_x", "normal_y",
            "area_parent", "area_minus", "area_plus", "density_factor", "mass_before",
@@ -34,7 +42,15 @@ def _parser():
     p = argparse.ArgumentParser(
         prog=PROG,
         description=(
-            "Single-particle crushing test (docs/breakage.md): a disk of diameter D on a "
+            "Crushing tests through LAMMPS and the pybsem plugin (docs/breakage.md); serial "
+            "(one rank).\n\n"
+            "Packing mode, INPUT: a LAMMPS input with the scene (inputs/crushing.in and its "
+            "contract: fixes shapes, bar, qs, walls xlo, xhi, ylo; variables levels, Mbar, "
+            "Cbar; no run). For each bar force level the DEM runs to the quasi-static "
+            "criteria, every particle's criterion is compared with its strength, the "
+            "failing particles are split (all in one cycle), and cycles repeat until one "
+            "breaks nothing (--max-cycles); fragments draw strengths for their own area.\n\n"
+            "Single-particle crushing test, --single: a disk of diameter D on a "
             "fixed floor under a force-driven bar. Load levels raise the bar force so that "
             "the Brazilian stress 2F/(pi D t) grows by --stress-step per level; at each "
             "level the DEM (LAMMPS with the pybsem plugin) runs to the quasi-static "
@@ -43,25 +59,43 @@ def _parser():
             "two fragments (mass conserved), after the specimen is unloaded. With --n N, N "
             "particles are tested one after the other, each with its own strength."),
         epilog=(
-            "outputs in --out DIR: breakage.csv (one row per particle: strength, breaking "
+            "packing outputs in --out DIR: breakage.csv (one row per broken particle: level, "
+            "cycle, id, criterion value, strength, crack point and normal (global), fragment "
+            "ids and areas), levels.csv (per level: bar force and stress, void ratio, "
+            "particles, mass, broken so far), grading.csv (per level: area-equivalent "
+            "diameter, mass fraction passing), summary.json (mass change over the run, "
+            "shapes added), crush.log, lammps.log, dumps/; with --plot compression.png and "
+            "grading.png.\n"
+            "single outputs in --out DIR: breakage.csv (one row per particle: strength, breaking "
             "level, Brazilian stress, criterion value, crack point and normal in the "
             "particle's frame, fragment areas, masses before and after the split), "
             "summary.json (counts; with --n >= 3 the Weibull modulus fitted to the "
             "breaking stresses), crush.log (the progress lines), particle_NNNN/ (the "
             "LAMMPS log and contact dumps of each test), survival.png with --plot.\n\n"
             "examples:\n"
+            f"  {PROG} inputs/crushing.in --strength 1.2e6 --criterion average "
+            "--min-diameter 0.03 --var nx 4 --var nlayer 3 --out out/crush\n"
             f"  {PROG} --single --diameter 0.04 --strength 1e6 --out out/crush1\n"
             f"  {PROG} --single --diameter 0.04 --n 200 --weibull-m 3 --sigma0 1e6 "
             "--d0 0.04 --seed 1 --criterion average --plot"),
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--single", action="store_true", required=True,
-                   help="the single-particle test (required: the packing mode is not "
-                        "implemented yet)")
-    p.add_argument("--diameter", type=float, default=0.04, help="disk diameter D (m, default 0.04)")
-    p.add_argument("--n", type=int, default=1, help="number of particles tested (default 1)")
+    p.add_argument("input", nargs="?", help="LAMMPS input of the packing (packing mode)")
+    p.add_argument("--single", action="store_true", help="the single-particle test")
+    p.add_argument("--levels", type=float, nargs="+",
+                   help="packing: bar force levels (N, > 0; default: the input's variable levels)")
+    p.add_argument("--min-diameter", type=float, default=0.0,
+                   help="packing: area-equivalent diameter (m) below which a particle never "
+                        "breaks (the comminution limit; default 0)")
+    p.add_argument("--max-cycles", type=int, default=20,
+                   help="packing: breakage cycles per level at most (default 20)")
+    p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                   help="packing: a LAMMPS -var NAME VALUE for the input (repeatable)")
+    p.add_argument("--diameter", type=float, default=0.04,
+                   help="single: disk diameter D (m, default 0.04)")
+    p.add_argument("--n", type=int, default=1, help="single: number of particles tested (default 1)")
     g = p.add_argument_group("strength (one of)")
     g.add_argument("--strength", type=float,
-                   help="deterministic strength S (Pa) of every particle")
+                   help="deterministic strength S (Pa) of every particle and fragment")
     g.add_argument("--weibull-m", type=float, help="Weibull modulus m (> 0)")
     g.add_argument("--sigma0", type=float, help="Weibull strength at the reference size (Pa)")
     g.add_argument("--d0", type=float, help="reference diameter d0 (m)")
@@ -69,19 +103,21 @@ def _parser():
     p.add_argument("--criterion", choices=CRITERIA, default="bem",
                    help="breakage criterion (docs/breakage.md 2; default bem)")
     p.add_argument("--stress-step", type=float,
-                   help="Brazilian stress added per load level (Pa; default: S/50, or "
+                   help="single: Brazilian stress added per load level (Pa; default: S/50, or "
                         "sigma_37(D)/50 for Weibull strengths)")
     p.add_argument("--max-levels", type=int, default=200,
-                   help="load levels before a particle counts as unbroken (default 200)")
-    p.add_argument("--thickness", type=float, default=1.0, help="thickness t (m, default 1)")
-    p.add_argument("--density", type=float, default=2500.0, help="density (kg/m^3, default 2500)")
-    p.add_argument("--kn", type=float, default=6.0e8, help="normal stiffness (N/m, default 6e8)")
-    p.add_argument("--kt", type=float, default=1.2e7, help="tangential stiffness (N/m, default 1.2e7)")
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+                   help="single: load levels before a particle counts as unbroken (default 200)")
+    p.add_argument("--thickness", type=float, default=1.0, help="single: thickness t (m, default 1)")
+    p.add_argument("--density", type=float, default=2500.0, help="single: density (kg/m^3, default 2500)")
+    p.add_argument("--kn", type=float, default=6.0e8, help="single: normal stiffness (N/m, default 6e8)")
+    p.add_argument("--kt", type=float, default=1.2e7, help="single: tangential stiffness (N/m, default 1.2e7)")
+    p.add_argument("--mu", type=float, default=0.5, help="single: friction coefficient (default 0.5)")
     p.add_argument("--out", default="out/crush", help="output directory (default out/crush)")
     p.add_argument("--plot", action="store_true",
-                   help="also write survival.png: the fraction of particles unbroken against "
-                        "the Brazilian stress, with the Weibull P_s of the given parameters")
+                   help="also write figures: single: survival.png (the fraction of particles "
+                        "unbroken against the Brazilian stress, with the model's P_s); "
+                        "packing: compression.png (log e against log bar stress) and "
+                        "grading.png (gradings per level)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on the terminal")
     return p
 
@@ -105,6 +141,19 @@ def _strength_model(p, a):
 
 
 def _check(p, a):
+    if a.single == (a.input is not None):
+        p.error("give either an INPUT file (packing mode) or --single")
+    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMI_NRANKS"):
+        if int(os.environ.get(var, "1") or 1) > 1:
+            p.error(f"runs on one rank ({var}={os.environ[var]}): start it without mpiexec")
+    if a.input is not None and not os.path.isfile(a.input):
+        p.error(f"{a.input}: no such input file")
+    if a.levels is not None and any(not (f > 0) for f in a.levels):
+        p.error(f"--levels must be > 0 N, got {a.levels}")
+    if not a.min_diameter >= 0:
+        p.error(f"--min-diameter must be >= 0, got {a.min_diameter!r}")
+    if a.max_cycles < 1:
+        p.error(f"--max-cycles must be >= 1, got {a.max_cycles}")
     for name in ("diameter", "thickness", "density", "kn", "kt"):
         v = getattr(a, name)
         if not (math.isfinite(v) and v > 0):
@@ -120,18 +169,10 @@ def _check(p, a):
 
 
 def _row(k, r, criterion):
-    return [k, r.strength, int(r.broke), r.level, r.brazilian, r.reaction, criterion, r.value,
-            *r.crack_point, *r.crack_normal, *r.areas, r.density_factor, *r.masses,
-            r.n_atoms, r.screened]
-
-
-def _csv(rows):
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMNS)
-    for row in rows:
-        w.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in row])
-    return buf.getvalue()
+    values = [k, r.strength, int(r.broke), r.level, r.brazilian, r.reaction, criterion,
+              r.value, *map(float, r.crack_point), *map(float, r.crack_normal), *r.areas,
+              r.density_factor, *r.masses, r.n_atoms, r.screened]
+    return dict(zip(COLUMNS, values))
 
 
 def _summary(a, model, results):
@@ -175,11 +216,95 @@ def _plot(path, a, model, results):
     plt.close(fig)
 
 
+def _table(columns, rows):
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for row in rows:
+        w.writerow([f"{row[c]:.17g}" if isinstance(row[c], float) else row[c] for c in columns])
+    return buf.getvalue()
+
+
+def _plot_packing(out, log):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    ax.loglog([r["bar_stress"] for r in log.levels], [r["void_ratio"] for r in log.levels], "o-")
+    ax.set_xlabel("bar stress F/(W t) (Pa)")
+    ax.set_ylabel("void ratio e")
+    fig.tight_layout()
+    fig.savefig(out / "compression.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for level, d, passing in log.gradings:
+        ax.semilogx(d, passing, drawstyle="steps-post", label=f"level {level}")
+    ax.set_xlabel("area-equivalent diameter (m)")
+    ax.set_ylabel("mass fraction passing")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "grading.png", dpi=120)
+    plt.close(fig)
+
+
+def _packing(a, model, out, say):
+    from .packing import PackingSetup, SceneError, run_packing
+
+    setup = PackingSetup(a.input, a.criterion, None if a.levels is None else tuple(a.levels),
+                         a.min_diameter, a.max_cycles, variables=tuple(map(tuple, a.var)))
+    try:
+        log = run_packing(setup, model, a.seed, out, say)
+    except SceneError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
+    except RuntimeError as exc:          # no quasi-static state
+        print(f"{PROG}: error: {a.input}: {exc}", file=sys.stderr)
+        return 1
+    grading = [{"level": lv, "diameter": float(x), "passing": float(y)}
+               for lv, d, pas in log.gradings for x, y in zip(d, pas)]
+    summary = {"input": a.input, "criterion": a.criterion, "levels": len(log.levels),
+               "broken": len(log.events), "particles": log.levels[-1]["particles"],
+               "initial_mass": log.initial_mass, "final_mass": log.final_mass,
+               "relative_mass_change": (log.final_mass - log.initial_mass) / log.initial_mass,
+               "shapes_added": log.shapes_added, "shapes_reused": log.shapes_reused}
+    atomic_write_text(out / "breakage.csv", _table(EVENT_COLUMNS, log.events))
+    atomic_write_text(out / "levels.csv", _table(LEVEL_COLUMNS, log.levels))
+    atomic_write_text(out / "grading.csv", _table(["level", "diameter", "passing"], grading))
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    say(f"{summary['broken']} particles broke, {summary['particles']} particles at the end, "
+        f"mass change {summary['relative_mass_change']:.3g} (relative); wrote "
+        f"{out / 'breakage.csv'}, levels.csv, grading.csv, summary.json")
+    if a.plot:
+        _plot_packing(out, log)
+        say(f"wrote {out / 'compression.png'}, {out / 'grading.png'}")
+    return 0
+
+
 def main(argv=None) -> int:
     p = _parser()
     a = p.parse_args(argv)
     _check(p, a)
     model = _strength_model(p, a)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = []
+
+    def say(msg):
+        lines.append(msg)
+        if not a.quiet:
+            print(msg, flush=True)
+
+    try:
+        if a.input is not None:
+            return _packing(a, model, out, say)
+        return _single(a, model, out, say)
+    finally:
+        atomic_write_text(out / "crush.log", "\n".join(lines) + "\n")
+
+
+def _single(a, model, out, say):
     from .single import SingleSetup, disk_solver, run_single
 
     area = math.pi * a.diameter ** 2 / 4
@@ -187,15 +312,6 @@ def main(argv=None) -> int:
     ref = model.strength if isinstance(model, Deterministic) else float(model.sigma_37(a.diameter))
     setup = SingleSetup(a.diameter, a.stress_step or ref / 50.0, a.criterion, a.max_levels,
                         a.thickness, a.density, a.kn, a.kt, a.mu)
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    log_lines = []
-
-    def say(msg):
-        log_lines.append(msg)
-        if not a.quiet:
-            print(msg, flush=True)
-
     bem = disk_solver(setup) if a.criterion == "bem" else None
     results = []
     t0 = time.perf_counter()
@@ -210,8 +326,8 @@ def main(argv=None) -> int:
         say(f"particle {k}/{a.n}: strength {S:.6g} Pa: {state}; screened {r.screened} "
             f"levels; {time.perf_counter() - t0:.1f} s")
     summary = _summary(a, model, results)
-    atomic_write_text(out / "breakage.csv", _csv([_row(k, r, a.criterion)
-                                                   for k, r in enumerate(results, start=1)]))
+    atomic_write_text(out / "breakage.csv", _table(COLUMNS, [_row(k, r, a.criterion)
+                                                           for k, r in enumerate(results, start=1)]))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     if "fit" in summary:
         say(f"Weibull fit of the breaking stresses: m = {summary['fit']['m']:.4g}, "
@@ -221,7 +337,6 @@ def main(argv=None) -> int:
     if a.plot:
         _plot(out / "survival.png", a, model, results)
         say(f"wrote {out / 'survival.png'}")
-    atomic_write_text(out / "crush.log", "\n".join(log_lines) + "\n")
     return 0
 
 

@@ -1,9 +1,11 @@
 """Replace a particle by its two fragments in a running LAMMPS (docs/breakage.md 4-6).
 
 The parent's atom becomes the ``minus`` fragment (its id kept), a new atom the ``plus``
-fragment. Both get new shape templates (``fix_modify ID add_shape``, density rho A/(A- +
-A+)), the parent's orientation, and the rigid-body motion of breakage.md eq. 8. Their
-contact-history slots are cleared (the transfer of surviving contacts is not done yet).
+fragment, both with the parent's orientation and the rigid-body motion of breakage.md eq.
+8. Shape templates come from a :class:`ShapeRegistry`, the Python mirror of fix
+bsem/shape's library: a fragment shape equal (same bits) to one added before reuses its
+index, else ``fix_modify ID add_shape`` adds it with the fragments' density rho A/(A- + A+).
+The fragments' contact-history slots are cleared (no transfer of surviving contacts yet).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from ..breakage.splitter import Split, fragment_motion
 from ..frames import rotation
 from ..lammps_input import num
 
-__all__ = ["ParentState", "FragmentAtoms", "replace_by_fragments"]
+__all__ = ["ParentState", "FragmentAtoms", "ShapeRegistry", "replace_by_fragments"]
 
 
 @dataclass(frozen=True)
@@ -43,8 +45,8 @@ class ParentState:
 
 @dataclass(frozen=True)
 class FragmentAtoms:
-    """What was created: atom ids, shape indices, masses, positions (k, 2), velocities
-    (k, 2), spins (k,), the fragments' density (kg/m^3)."""
+    """What was created: atom ids, shape indices, masses, positions (2, 2), velocities
+    (2, 2), spins (2,), the fragments' density (kg/m^3)."""
 
     ids: tuple
     shape_index: tuple
@@ -55,31 +57,47 @@ class FragmentAtoms:
     density: float
 
 
+class ShapeRegistry:
+    """Shape indices of fix bsem/shape ``fix_id``: the ``count`` templates it holds, and
+    the fragment shapes added through :meth:`index` (reused when the same bits recur)."""
+
+    def __init__(self, fix_id: str, count: int):
+        self.fix_id = fix_id
+        self.count = self.initial = int(count)
+        self._added = {}
+        self.reused = 0
+
+    def index(self, lmp, shape, density) -> int:
+        """The 1-based index of ``shape`` with ``density``, adding it to LAMMPS if new."""
+        key = (shape.vertices.tobytes(), shape.sphero_radius, float(density))
+        k = self._added.get(key)
+        if k is not None:
+            self.reused += 1
+            return k
+        self.count += 1
+        lmp.command(add_shape_command(self.fix_id, shape.renamed(f"frag{self.count}"), density))
+        self._added[key] = self.count
+        return self.count
+
+
 def replace_by_fragments(lmp, split: Split, parent: ParentState, density: float,
-                         thickness: float, next_shape_index: int, new_id: int,
-                         names, fix_id: str = "shapes", history_values: int = 0):
+                         registry: ShapeRegistry, new_id: int, history_values: int = 0):
     """Issue the LAMMPS commands that replace ``parent`` by the fragments of ``split``.
 
-    ``density``/``thickness``: the parent's (kg/m^3, m); ``next_shape_index``: the index
-    the first added shape gets (the fix's shape count + 1); ``new_id``: the atom id of the
-    plus fragment (the largest id + 1: ``create_atoms`` numbers it so); ``names``: two new
-    shape names; ``history_values``: columns of ``d2_bsem_history`` to clear (5 x slots).
-    Returns :class:`FragmentAtoms`.
+    ``density``: the parent's (kg/m^3); ``new_id``: the atom id the plus fragment gets
+    (the largest id + 1: ``create_atoms`` numbers it so); ``history_values``: columns of
+    ``d2_bsem_history`` to clear (5 x history slots). Returns :class:`FragmentAtoms`.
     """
     rho_f = density * split.density_factor
     masses = split.masses(parent.mass)
-    inertias = split.inertias(parent.mass)
-    R = rotation(parent.theta)
-    xs = parent.x + np.array([split.minus.centroid, split.plus.centroid]) @ R.T
+    xs = parent.x + np.array([split.minus.centroid, split.plus.centroid]) @ rotation(parent.theta).T
     vs, oms = fragment_motion(parent.mass, parent.inertia, parent.x, parent.v, parent.omega,
-                              masses, xs, inertias)
-    k1, k2 = next_shape_index, next_shape_index + 1
-    for frag, name in ((split.minus, names[0]), (split.plus, names[1])):
-        lmp.command(add_shape_command(fix_id, frag.shape.renamed(name), rho_f))
+                              masses, xs, split.inertias(parent.mass))
+    ks = tuple(registry.index(lmp, f.shape, rho_f) for f in (split.minus, split.plus))
     lmp.command(f"create_atoms 1 single {num(float(xs[1, 0]))} {num(float(xs[1, 1]))} 0.0 "
                 "units box")
-    for aid, k, x, v, om in ((parent.atom_id, k1, xs[0], vs[0], oms[0]),
-                             (new_id, k2, xs[1], vs[1], oms[1])):
+    for aid, k, x, v, om in ((parent.atom_id, ks[0], xs[0], vs[0], oms[0]),
+                             (new_id, ks[1], xs[1], vs[1], oms[1])):
         lmp.command(f"set atom {aid} i_shape {k} d_theta {num(parent.theta)} "
                     f"x {num(float(x[0]))} y {num(float(x[1]))} "
                     f"vx {num(float(v[0]))} vy {num(float(v[1]))} "
@@ -87,4 +105,4 @@ def replace_by_fragments(lmp, split: Split, parent: ParentState, density: float,
         if history_values:
             lmp.command(f"set atom {aid} " + " ".join(
                 f"d2_bsem_history[{c}] 0.0" for c in range(1, history_values + 1)))
-    return FragmentAtoms((parent.atom_id, new_id), (k1, k2), masses, xs, vs, oms, rho_f)
+    return FragmentAtoms((parent.atom_id, new_id), ks, masses, xs, vs, oms, rho_f)

@@ -28,7 +28,7 @@ from ..breakage.splitter import split_shape
 from ..dump import read_dump
 from ..lammps_plugin import open_lammps
 from ..shapes import disk, write_shape_file
-from .fragments import ParentState, replace_by_fragments
+from .fragments import ParentState, ShapeRegistry, replace_by_fragments
 
 __all__ = ["SingleSetup", "SingleResult", "run_single", "disk_solver"]
 
@@ -219,14 +219,13 @@ def _break(test, setup, res, force):
     for j in range(1, setup.unload_levels + 1):
         test.settle(force * (1.0 - j / setup.unload_levels))
     before = test.dump("unloaded.dump")
-    split = split_shape(test.shape, res.crack_point, res.crack_normal,
-                        names=("disk_m", "disk_p"))
+    split = split_shape(test.shape, res.crack_point, res.crack_normal)
     if split is None:
         raise RuntimeError("the crack does not split the disk (crack point within the "
                            "sphero-radius of the boundary)")
     parent = ParentState.from_dump(before, 1)
-    replace_by_fragments(test.lmp, split, parent, setup.density, setup.thickness, 2, 2,
-                         ("disk_m", "disk_p"), history_values=HISTORY_VALUES)
+    replace_by_fragments(test.lmp, split, parent, setup.density, ShapeRegistry("shapes", 1), 2,
+                         history_values=HISTORY_VALUES)
     test.settle(0.0)
     after = test.dump("fragments.dump")
     res.areas = (split.parent_area, split.minus.area, split.plus.area)

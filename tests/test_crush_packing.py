@@ -1,0 +1,108 @@
+"""Crushing of a small packing (python -m pybsem.crush INPUT, docs/breakage.md): mass
+conserved over the run, no particle lost, fragments never deeper than the sphero-radius in
+a neighbour, the comminution limit, the breakage log; a scene without walls and other bad
+input end in clear errors."""
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pybsem.crush.__main__ import main
+from pybsem.dump import read_dump
+from test_breakage_lammps import plugin_adds_shapes  # noqa: F401  (fixture)
+
+REPO = Path(__file__).resolve().parents[1]
+INPUT = REPO / "inputs" / "crushing.in"
+SMALL = ["--var", "nx", "4", "--var", "nlayer", "3", "--var", "shapes",
+         str(REPO / "inputs" / "shapes.txt")]
+
+
+def test_small_packing_breaks_with_mass_and_particles_kept(tmp_path, plugin_adds_shapes):
+    out = tmp_path / "out"
+    assert main([str(INPUT), "--strength", "1.2e6", "--criterion", "average",
+                 "--min-diameter", "0.03", "--levels", "2e4", "1e5", "3e5", "--out", str(out),
+                 "--quiet", "--plot"] + SMALL) == 0
+    summary = json.load(open(out / "summary.json"))
+    events = list(csv.DictReader(open(out / "breakage.csv")))
+    levels = list(csv.DictReader(open(out / "levels.csv")))
+    assert summary["broken"] == len(events) > 0
+    assert abs(summary["relative_mass_change"]) < 1e-12
+    assert summary["particles"] == 12 + len(events)                 # no particle lost
+    assert [int(r["particles"]) for r in levels][0] == 12
+    assert all(float(a["void_ratio"]) > float(b["void_ratio"]) for a, b in zip(levels, levels[1:]))
+    ids = set()
+    for e in events:
+        assert float(e["criterion_value"]) >= float(e["strength"]) == 1.2e6
+        pid, new = map(int, e["fragments"].split())
+        assert pid == int(e["particle"]) and new not in ids and new > 12
+        ids.add(new)
+        parent, am, ap = (float(e[k]) for k in ("area_parent", "area_minus", "area_plus"))
+        assert (am + ap) * float(e["density_factor"]) == pytest.approx(parent, rel=1e-13)
+        # the comminution limit: nothing below 0.03 m broke
+        assert math.sqrt(4 * parent / math.pi) >= 0.03
+    # the last quasi-static dump: every particle, no overlap beyond the sphero-radius
+    last = read_dump(sorted((out / "dumps").glob("cycle_*.dump"))[-1])
+    assert last.n_particles == 12 + len(events) and len(set(last.ids.tolist())) == last.n_particles
+    assert float(np.max(last.contacts["delta"])) < 1e-3
+    assert float(np.sum(last.particles["mass"])) == pytest.approx(summary["initial_mass"],
+                                                                   rel=1e-12)
+    assert (out / "compression.png").stat().st_size > 0 and (out / "grading.png").exists()
+
+
+def without(tmp_path, prefix):
+    text = "".join(line for line in INPUT.read_text().splitlines(True)
+                   if not line.startswith(prefix))
+    path = tmp_path / "scene.in"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("prefix, message", [
+    ("fix             box", "the scene has no xlo, xhi, ylo wall"),
+    ("fix             bar", "no fix with ID bar"),
+    ("variable Mbar", "illegal variable Mbar"),
+])
+def test_scene_errors(tmp_path, capsys, prefix, message, plugin_adds_shapes):
+    path = without(tmp_path, prefix)
+    code = main([str(path), "--strength", "1e6", "--criterion", "average", "--levels", "2e4",
+                 "--out", str(tmp_path / "out"), "--quiet"] + SMALL)
+    assert code == 1
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, message", [
+    ([str(INPUT), "--single", "--strength", "1e6"], "either an INPUT file"),
+    ([str(INPUT), "--strength", "1e6", "--levels", "1e5", "0"], "--levels must be > 0 N"),
+    (["nonexistent.in", "--strength", "1e6"], "nonexistent.in: no such input file"),
+    ([str(INPUT), "--strength", "1e6", "--min-diameter=-1"], "--min-diameter must be >= 0"),
+])
+def test_bad_packing_arguments(tmp_path, capsys, args, message):
+    out = tmp_path / "never"
+    with pytest.raises(SystemExit) as exc:
+        main(args + ["--out", str(out)])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_small_packing_bem_criterion(tmp_path, plugin_adds_shapes):
+    """The BEM criterion in a packing: the particles that break are those whose largest
+    principal stress over the trusted core reaches the strength."""
+    out = tmp_path / "out"
+    assert main([str(INPUT), "--strength", "3e6", "--criterion", "bem", "--min-diameter",
+                 "0.03", "--levels", "3e5", "--out", str(out), "--quiet"] + SMALL) == 0
+    summary = json.load(open(out / "summary.json"))
+    events = list(csv.DictReader(open(out / "breakage.csv")))
+    assert len(events) >= 1 and abs(summary["relative_mass_change"]) < 1e-12
+    assert all(float(e["criterion_value"]) >= 3e6 for e in events)
+    # a fragment broke again (its parent's own density carries over: mass still exact)
+    seen, again = set(), False
+    for e in events:
+        again |= int(e["particle"]) in seen
+        seen.update(map(int, e["fragments"].split()))
+    assert again
+    levels = list(csv.DictReader(open(out / "levels.csv")))
+    assert int(levels[-1]["evaluated_so_far"]) + int(levels[-1]["screened_so_far"]) > 0
