@@ -8,7 +8,7 @@ import pytest
 
 import pybsem
 from pybsem.breakage.criteria import (C_POLY, CRITERIA, characteristic_stress, love_weber,
-                                      tensile_bound)
+                                      outward_normals, tensile_bound)
 from pybsem.breakage.splitter import split_shape
 from pybsem.shapes import ellipse_polygon, paper_shapes
 
@@ -179,3 +179,18 @@ def test_bad_criterion_input():
     with pytest.raises(ValueError, match="differ in shape"):
         love_weber(f, x[:1], 1e-3)
     assert CRITERIA == ("bem", "average", "octahedral", "max-force")
+
+
+def test_outward_normals_of_edges_arcs_and_disks():
+    octagon = P[3]
+    v, a = octagon.vertices, octagon.sphero_radius
+    e = np.roll(v, -1, 0) - v
+    n_edge = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    mid = 0.5 * (v + np.roll(v, -1, 0)) + a * n_edge          # on the flat part of each edge
+    assert np.allclose(outward_normals(v, mid), n_edge, rtol=0, atol=1e-12)
+    u = v / np.hypot(v[:, 0], v[:, 1])[:, None]               # on each vertex arc, radially
+    assert np.allclose(outward_normals(v, v + a * u), u, rtol=0, atol=1e-12)
+    pts = np.array([[0.0, 0.02], [-0.02, 0.0]])
+    assert np.allclose(outward_normals(np.zeros((1, 2)), pts), [[0, 1], [-1, 0]], atol=1e-15)
+    with pytest.raises(ValueError, match="no outward normal"):
+        outward_normals(v, v[:1])
