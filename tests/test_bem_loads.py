@@ -365,3 +365,16 @@ def test_paper_model_keeps_the_dilated_polygon():
     assert point.n_elements > paper.n_elements
     with pytest.raises(ValueError, match="load_model"):
         pybsem.StressSolver(oc, load_model="lumped")
+
+
+def test_strip_stress_twins_agree():
+    rng = np.random.default_rng(6)
+    p = rng.uniform(-1, 1, (60, 2)) + [0, 1.5]
+    o = rng.uniform(-0.2, 0.2, (3, 2))
+    th = rng.uniform(0, 0.3, 3)
+    T = np.c_[np.cos(th), np.sin(th)]
+    V = np.c_[-T[:, 1], T[:, 0]]
+    args = (p, o, T, V, [0.1, 0.2, 0.05], [1.0, 2.0, 0.0], [0.3, -0.5, 0.2], [0, 1, 0], 2)
+    a = hp.strip_stress_groups(*args, backend="numba")
+    b = hp.strip_stress_groups(*args, backend="numpy")
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13 * np.abs(b).max())

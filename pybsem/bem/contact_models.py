@@ -125,10 +125,12 @@ def hertz_stress(cl, boundary, points, K, R_star, mu, E_star, backend="numba"):
     sigma = T @ K.T
     sigma += halfplane.flamant_stress_groups(points, cl.origins[point], cl.forces[point],
                                              cl.particle[point], k, backend).reshape(k, -1)
-    for c, w, p0, q0 in strips:
+    if strips:
+        c, w, p0, q0 = (np.array(v) for v in zip(*strips))
         e = cl.elements[c]
-        sigma[cl.particle[c]] += halfplane.strip_stress(
-            points, cl.origins[c], b.tangents[e], -b.normals[e], w, p0, q0).reshape(-1)
+        sigma += halfplane.strip_stress_groups(points, cl.origins[c], b.tangents[e],
+                                               -b.normals[e], w, p0, q0, cl.particle[c], k,
+                                               backend).reshape(k, -1)
     return sigma, T
 
 

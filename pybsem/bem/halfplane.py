@@ -45,21 +45,15 @@ import math
 import numba
 import numpy as np
 
+from .kernels import _backend
+
 __all__ = ["flamant_stress", "flamant_traction", "flamant_stress_groups",
-           "flamant_element_forces", "strip_stress", "strip_traction",
+           "flamant_element_forces", "strip_stress", "strip_stress_groups", "strip_traction",
            "strip_stress_local", "flamant_strip_quadrature", "hertz_half_width",
            "mindlin_stick_half_width"]
 
 _njit = numba.njit(cache=True, fastmath=False)
 _TWO_PI = 2.0 / math.pi
-
-
-def _backend(backend, numba_twin, numpy_twin):
-    if backend == "numba":
-        return numba_twin
-    if backend == "numpy":
-        return numpy_twin
-    raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
 
 
 # ---------------------------------------------------------------------------------------
@@ -358,13 +352,67 @@ def flamant_stress_groups(points, origins, forces, group, n_groups, backend="num
     o = np.ascontiguousarray(origins, float).reshape(-1, 2)
     f = np.ascontiguousarray(forces, float).reshape(-1, 2)
     g = np.asarray(group, np.int64)
-    if backend == "numpy":
-        out = np.zeros((int(n_groups), p.shape[0], 3))
+    out = np.zeros((int(n_groups), p.shape[0], 3))
+    if _backend(backend, "numba", "numpy") == "numpy":
         for c in range(o.shape[0]):
             out[g[c]] += flamant_stress_numpy(p, o[c], f[c])
-        return out
-    if backend != "numba":
-        raise ValueError(f"unknown backend {backend!r} (use 'numba' or 'numpy')")
+    else:
+        _flamant_groups_loop(p, o, f, np.ascontiguousarray(g), out)
+    return out
+
+
+@_njit
+def _mn_scalar(s, z, w):
+    A = w * w - s * s + z * z
+    R = math.sqrt(A * A + 4.0 * s * s * z * z)
+    sz2 = s * s * z * z
+    if A >= 0:
+        m2 = 0.5 * (R + A)
+        n2 = 2.0 * sz2 / (R + A) if R + A > 0 else 0.0
+    else:
+        n2 = 0.5 * (R - A)
+        m2 = 2.0 * sz2 / (R - A) if R - A > 0 else 0.0
+    return math.sqrt(m2), math.copysign(math.sqrt(n2), s)
+
+
+@_njit
+def _strip_groups_loop(p, o, T, V, w, p0, q0, group, out):
+    for c in range(o.shape[0]):
+        g = group[c]
+        for a in range(p.shape[0]):
+            dx = p[a, 0] - o[c, 0]
+            dy = p[a, 1] - o[c, 1]
+            s = dx * T[c, 0] + dy * T[c, 1]
+            z = max(dx * V[c, 0] + dy * V[c, 1], 0.0)
+            m, n = _mn_scalar(s, z, w[c])
+            d = m * m + n * n
+            gg = (z * z + n * n) / d if d > 0 else 0.0
+            hh = (m * m - z * z) / d if d > 0 else 0.0
+            a1 = p0[c] / w[c]
+            b1 = q0[c] / w[c]
+            ss = -a1 * (m * (1.0 + gg) - 2.0 * z) + b1 * (n * (2.0 + hh) - 2.0 * s)
+            sz = -a1 * m * (1.0 - gg) - b1 * n * hh
+            tsz = -a1 * n * hh - b1 * (m * (1.0 + gg) - 2.0 * z)
+            tx, ty, vx, vy = T[c, 0], T[c, 1], V[c, 0], V[c, 1]
+            out[g, a, 0] += ss * tx * tx + sz * vx * vx + 2.0 * tsz * tx * vx
+            out[g, a, 1] += ss * ty * ty + sz * vy * vy + 2.0 * tsz * ty * vy
+            out[g, a, 2] += ss * tx * ty + sz * vx * vy + tsz * (tx * vy + ty * vx)
+
+
+def strip_stress_groups(points, origins, tangents, inwards, half_widths, p0, q0, group,
+                        n_groups, backend="numba"):
+    """Strip stresses (:func:`strip_stress`) summed per group: (n_groups, m, 3)."""
+    p = np.ascontiguousarray(points, float).reshape(-1, 2)
+    o = np.ascontiguousarray(origins, float).reshape(-1, 2)
+    T = np.ascontiguousarray(tangents, float).reshape(-1, 2)
+    V = np.ascontiguousarray(inwards, float).reshape(-1, 2)
+    w, P, Q = (np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (o.shape[0],)))
+               for a in (half_widths, p0, q0))
+    g = np.ascontiguousarray(group, np.int64)
     out = np.zeros((int(n_groups), p.shape[0], 3))
-    _flamant_groups_loop(p, o, f, np.ascontiguousarray(g), out)
+    if _backend(backend, "numba", "numpy") == "numpy":
+        for c in range(o.shape[0]):
+            out[g[c]] += strip_stress(p, o[c], T[c], V[c], w[c], P[c], Q[c])
+    else:
+        _strip_groups_loop(p, o, T, V, w, P, Q, g, out)
     return out

@@ -46,6 +46,7 @@ import numba
 import numpy as np
 
 from . import halfplane
+from .kernels import _backend
 
 __all__ = ["LOAD_MODELS", "rounded_boundary", "place_contacts", "point_element_forces",
            "contact_remainder", "ContactSet"]
@@ -256,7 +257,7 @@ def place_contacts_numba(boundary, forces, at):
 
 def place_contacts(boundary, forces, at, backend="numba"):
     """Boundary points of the contact forces (:func:`place_contacts_numpy`)."""
-    return halfplane._backend(backend, place_contacts_numba, place_contacts_numpy)(
+    return _backend(backend, place_contacts_numba, place_contacts_numpy)(
         boundary, forces, at)
 
 
