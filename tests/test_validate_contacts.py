@@ -169,3 +169,27 @@ def test_bem_paper_rule_against_the_fem_with_the_same_element_loads():
     assert fem.imbalance["relative_force"] < 1e-12      # the rule keeps the resultant
     assert fem.imbalance["relative_moment"] < 1e-12
     assert err < 5e-4                                   # measured 9.6e-5
+
+
+def test_bem_point_forces_against_the_fem_deep_inside():
+    """Three passive contacts with friction, off the edge midpoints: the point-force model
+    meets the deep target (0.3 % of S) at the default 1 mm elements, where the paper's rule
+    is off by 5.7 %. FEM: P4, h = 3 mm, grading 0.5 (its own deep error ~2e-4 of S)."""
+    _needs_fem()
+    import pybsem
+    from pybsem.validate import contacts
+    from pybsem.validate.fem_contacts import ContactFEM
+
+    case = cc.make_case("three_passive")
+    pts, band, _ = cc.sample_points(case, spacing=4e-3, n_stations=24)
+    pts = pts[band == "deep"]
+    fem = ContactFEM(case.outline, contacts.fem_patches(case, "point"), h=3e-3, grading=0.5)
+    ref = fem.run(pts)
+    S = contacts.normaliser(ref, np.full(len(pts), "deep"))
+    err = {}
+    for model in ("point", "paper"):
+        solver = pybsem.StressSolver(case.shape, element_length=1e-3, load_model=model)
+        bem = solver.stress(pts, forces=case.forces, at=case.points, roles=case.roles)
+        err[model] = np.abs(bem - ref).max(axis=1).max() / S
+    assert err["point"] < 1e-3                           # measured 2.1e-4 (FEM-limited)
+    assert err["paper"] > 2e-2                           # measured 5.7e-2

@@ -6,7 +6,8 @@ Sub-commands::
               [--schemes constant,default] [--out docs] [--quick]
     stability [--part bem] [--out docs] [--quick]
     contacts [--cases ...] [--models paper,point,hertz] [--schemes quadratic,constant]
-             [--lengths 1e-3,5e-4,2.5e-4] [--out docs] [--quick] [--report-only]
+             [--lengths 1e-3,5e-4,2.5e-4] [--out docs] [--quick] [--fem-cache DIR]
+             [--report-only]
     report [--out docs]                 # rewrite docs/validation.md's tables from the CSVs
     all [--out docs] [--quick]          # every case above, then docs/validation.md tables
 
@@ -93,7 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="docs", help="output folder (CSV/PNG in OUT/figures)")
     c.add_argument("--quick", action="store_true",
                    help="two coarse FEM meshes instead of four (minutes instead of ~half "
-                        "an hour); the FEM convergence rows then say so")
+                        "an hour; the FEM convergence table shows which)")
+    c.add_argument("--fem-cache", default=None, metavar="DIR",
+                   help="keep the FEM references in DIR and reuse them on the next run "
+                        "(same cases, meshes and sample points): a rerun then only "
+                        "measures the BEM")
     c.add_argument("--report-only", action="store_true",
                    help="no measurement: figures and the validation.md section from the CSVs")
 
@@ -251,7 +256,7 @@ def main(argv=None) -> int:
                          models=args.models or contacts.MODELS,
                          schemes=args.schemes or contacts.SCHEMES,
                          lengths=args.lengths or contacts.LENGTHS, out=args.out,
-                         quick=args.quick, figures=False)
+                         quick=args.quick, figures=False, cache=args.fem_cache)
         contacts_report.figures(args.out)
         contacts_report.write_section(args.out)
         return 0

@@ -323,9 +323,37 @@ def read_rows(path):
     return rows
 
 
+def _cached_reference(case, loads, points, band, levels, cache, log):
+    """:func:`reference`, kept in ``cache`` (a folder; None: no cache) keyed on the case,
+    the loads, the mesh ladder and the sample points."""
+    if cache is None:
+        return reference(case, loads, points, band, levels, log)
+    import hashlib
+    import json
+
+    key = hashlib.sha1(json.dumps([case.name, loads, levels, POINT_HALF_WIDTH]).encode()
+                       + points.tobytes()).hexdigest()[:16]
+    path = os.path.join(cache, f"contacts_{case.name}_{loads}_{key}.npz")
+    if os.path.exists(path):
+        z = np.load(path, allow_pickle=False)
+        eff = z["eff"] if z["eff"].size else None
+        log(f"  fem {case.name} {loads}: from {path}")
+        return z["ref"], json.loads(str(z["rows"])), eff
+    ref, rows, eff = reference(case, loads, points, band, levels, log)
+    os.makedirs(cache, exist_ok=True)
+    with atomic_output(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, ref=ref, rows=json.dumps(rows, default=lambda v: v.item()),
+                     eff=np.zeros(0) if eff is None else eff)
+    return ref, rows, eff
+
+
 def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="docs",
-        quick=False, figures=True, log=print):
-    """The whole study; returns (BEM rows, FEM rows, Hertz rows, missing models)."""
+        quick=False, figures=True, cache=None, log=print):
+    """The whole study; returns (BEM rows, FEM rows, Hertz rows, missing models).
+
+    ``cache``: a folder keeping the FEM references between runs (None: none).
+    """
     levels = QUICK_LEVELS if quick else LEVELS
     bem, fem, missing = [], [], set()
     for name in cases:
@@ -337,7 +365,7 @@ def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="do
         for loads in ("point", "hertz"):
             if loads == "hertz" and "hertz" not in models:
                 continue
-            ref, rows, eff = reference(case, loads, points, band, levels, log)
+            ref, rows, eff = _cached_reference(case, loads, points, band, levels, cache, log)
             S = normaliser(ref, band)
             refs[loads] = (ref, S)
             fem += rows

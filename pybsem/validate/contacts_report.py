@@ -19,6 +19,7 @@ __all__ = ["figures", "section", "write_section", "targets", "BEGIN", "END"]
 BEGIN = "<!-- BEGIN CONTACTS (python -m pybsem.validate contacts) -->"
 END = "<!-- END CONTACTS -->"
 TARGET_DEEP, TARGET_MID, TARGET_RATIO, TARGET_HERTZ = 3e-3, 1e-2, 3.0, 2e-2
+LUMPED = "paper element loads"
 
 
 def _rows(out, name):
@@ -34,9 +35,10 @@ def figures(out="docs", log=print):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    bem = _rows(out, "validation_contacts.csv")
+    bem = [r for r in _rows(out, "validation_contacts.csv") if r["reference"] != LUMPED]
     fem = _rows(out, "validation_contacts_fem.csv")
     cases = list(dict.fromkeys(r["case"] for r in bem + fem))
+    floor = fem_floor(fem)
     if bem:
         fig, axes = plt.subplots(len(cases), 2, figsize=(10, 3.2 * len(cases)), squeeze=False)
         for i, case in enumerate(cases):
@@ -49,7 +51,10 @@ def figures(out="docs", log=print):
                     ax.loglog([r["element_length"] * 1e3 for r in rs],
                               [r["err_max"] for r in rs], "o-", label=f"{key[0]}/{key[1]}")
                 ax.axhline(TARGET_DEEP if band == "deep" else TARGET_MID, color="k", ls="--",
-                           lw=0.8)
+                           lw=0.8, label="target")
+                fl = floor.get((case, "point", band), math.nan)
+                if fl > 0:
+                    ax.axhline(fl, color="grey", ls=":", lw=1.0, label="FEM accuracy")
                 ax.set_title(f"{case}: {band}", fontsize=9)
                 ax.set_xlabel("element length (mm)")
                 ax.set_ylabel("max error / S")
@@ -89,8 +94,23 @@ def _pct(v):
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.3g}"
 
 
-def targets(bem, default_model):
-    """Rows (case, deep at 1 mm, 2-5 mm at 1 mm, deep ratio 1 -> 0.5 mm, verdict)."""
+def fem_floor(fem):
+    """{(case, loads, band): the FEM's own uncertainty}: the second-finest level's distance
+    to the finest (an upper bound of the finest level's error when the ladder converges)."""
+    out = {}
+    for key in dict.fromkeys((r["case"], r["loads"], r["band"]) for r in fem
+                             if r["loads"] in ("point", "hertz")):
+        d = sorted((r for r in fem if (r["case"], r["loads"], r["band"]) == key),
+                   key=lambda r: r["ndof"])
+        out[key] = d[-2]["diff_max"] if len(d) > 1 else math.nan
+    return out
+
+
+def targets(bem, fem, default_model):
+    """Rows (case, deep at 1 mm, 2-5 mm at 1 mm, deep ratio 1 -> 0.5 mm, FEM floor,
+    verdict). The ratio is not measurable when the error at 1 mm is within 3x of the FEM's
+    own uncertainty."""
+    floor = fem_floor(fem)
     out = []
     for case in dict.fromkeys(r["case"] for r in bem):
         def err(band, h):
@@ -102,13 +122,20 @@ def targets(bem, default_model):
             return math.nan
         d1, m1, d2 = err("deep", 1e-3), err("2-5mm", 1e-3), err("deep", 5e-4)
         ratio = d1 / d2 if d2 > 0 else math.nan
-        ok = d1 <= TARGET_DEEP and m1 <= TARGET_MID and ratio >= TARGET_RATIO
-        out.append((case, d1, m1, ratio, "met" if ok else "not met"))
+        fl = floor.get((case, "point", "deep"), math.nan)
+        limited = d1 < 3 * fl
+        ok = d1 <= TARGET_DEEP and m1 <= TARGET_MID and (ratio >= TARGET_RATIO or limited)
+        verdict = "met" if ok else "not met"
+        if limited:
+            verdict += " (deep error within 3x the FEM's accuracy: ratio not measurable)"
+        out.append((case, d1, m1, ratio, fl, verdict))
     return out
 
 
 def section(out="docs"):
-    bem = _rows(out, "validation_contacts.csv")
+    rows = _rows(out, "validation_contacts.csv")
+    bem = [r for r in rows if r["reference"] != LUMPED]
+    lumped = [r for r in rows if r["reference"] == LUMPED]
     fem = _rows(out, "validation_contacts_fem.csv")
     hz = _rows(out, "validation_contacts_hertz.csv")
     lines = [BEGIN, ""]
@@ -157,13 +184,27 @@ def section(out="docs"):
                          + f" | {_pct(nb['err_max'])} ({int(nb['n_nan'])}/{int(nb['n_points'])})"
                          + f" | {r0['normaliser'] / 1e6:.3g} | {r0['t_setup']:.2f} | "
                          f"{1e3 * r0['t_particle']:.3g} |")
+        if lumped:
+            lines += ["", "The paper's rule (quadratic, L = 1 mm) against the FEM given the "
+                      "very same element loads on the BEM's polygon (max error / S in %; the "
+                      "moment of those element loads relative to the load, which the BEM "
+                      "removes and the FEM's supports take up):", "",
+                      "| case | deep | 2-5 mm | 0.5-2 mm | moment imbalance |",
+                      "|---|---|---|---|---|"]
+            for case in dict.fromkeys(r["case"] for r in lumped):
+                d = {r["band"]: r for r in lumped if r["case"] == case}
+                lines.append(f"| {case} | " + " | ".join(_pct(d[b]["err_max"])
+                                                      for b in cc.BANDS[:3])
+                             + f" | {d['deep']['imbalance_moment']:.1e} |")
         default = "point" if "point" in models else "paper"
         lines += ["", f"Targets with the defaults (`{default}`, quadratic, L = 1 mm): deep "
                   f"<= {100 * TARGET_DEEP:g} %, 2-5 mm <= {100 * TARGET_MID:g} %, deep error "
                   f"cut >= {TARGET_RATIO:g}x from L = 1 to 0.5 mm:", "",
-                  "| case | deep (%) | 2-5 mm (%) | ratio | verdict |", "|---|---|---|---|---|"]
-        for case, d1, m1, ratio, verdict in targets(bem, default):
-            lines.append(f"| {case} | {_pct(d1)} | {_pct(m1)} | {ratio:.2f} | {verdict} |")
+                  "| case | deep (%) | 2-5 mm (%) | ratio | FEM deep accuracy (%) | verdict |",
+                  "|---|---|---|---|---|---|"]
+        for case, d1, m1, ratio, fl, verdict in targets(bem, fem, default):
+            lines.append(f"| {case} | {_pct(d1)} | {_pct(m1)} | {ratio:.2f} | {_pct(fl)} | "
+                         f"{verdict} |")
     if hz:
         lines += ["", "### Hertz line contact on a flat edge (axis below the top contact of "
                   "the Brazilian octagon)", "", "| method | L (mm) | b (mm) | p0 (MPa) | "
@@ -174,6 +215,10 @@ def section(out="docs"):
                          f" | {r['p0'] / 1e6:.4g} | {r['p0_err']:+.2%} | {r['tau_max']:.4f} | "
                          f"{r['z_tau_max_over_b']:.4f} | {r['tau_err']:+.2%} | "
                          f"{r['z_err']:+.2%} | {r['profile_err']:.1e} |")
+        ok = all(max(abs(r[k]) for k in ("p0_err", "tau_err", "z_err")) <= TARGET_HERTZ
+                 for r in hz if str(r["method"]).startswith("bem"))
+        lines += ["", f"Target (BEM hertz model: p0, tau_max and its depth within "
+                  f"{100 * TARGET_HERTZ:g} %): " + ("met" if ok else "not met") + "."]
     lines += ["", END]
     return "\n".join(lines)
 

@@ -409,7 +409,7 @@ class ContactFEM(ElasticFEM):
             tx = (sp * p * n0[0] + sq * q * t0[0]) * ds
             ty = (sp * p * n0[1] + sq * q * t0[1]) * ds
             for k in range(self.basis.Nbfun):
-                phi = self.basis.elem.gbasis(self.basis.mapping, X, k, tind=t)[0].value
+                phi = np.asarray(self.basis.elem.gbasis(self.basis.mapping, X, k, tind=t)[0])
                 np.add.at(f, self.basis.element_dofs[k, t],
                           (tx * phi[0] + ty * phi[1]).sum(axis=1))
         return f
