@@ -44,13 +44,20 @@ def write_root_attributes(f, opts, format_version, quantities, command, nranks):
     A["command"] = command
 
 
-def write_run_attributes(f, dumps_info, scheme, n_particles, elapsed):
+def write_run_attributes(f, dumps_info, solver, n_particles, elapsed, R_star=None):
     """The attributes of ``/`` known at the end: the dumps (path, timestep, time), the
-    scheme, the particle count, the wall time."""
+    BEM's scheme and load model (of ``solver``, one of the run's), the particle count, the
+    wall time; ``R_star`` the hertz model's effective radius if one was given for every
+    shape."""
     import h5py
 
     A = f.attrs
-    A["scheme"] = scheme
+    A["scheme"] = solver.scheme
+    A["load_model"] = solver.load_model
+    if solver.load_model == "hertz":
+        A["mu"] = float(solver.mu)
+        if R_star is not None:
+            A["R_star"] = float(R_star)
     A["sources"] = np.array([os.path.abspath(p) for p, _, _ in dumps_info],
                             dtype=h5py.string_dtype())
     A["timesteps"] = np.array([t for _, t, _ in dumps_info], dtype=np.int64)

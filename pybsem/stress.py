@@ -225,7 +225,8 @@ class _Run:
             plane=args.plane, scheme=args.scheme, element_length=args.element_length,
             disk_elements=int(args.disk_elements), points=args.points, grid=int(args.grid),
             line_angle=float(args.line_angle), trusted_only=bool(args.trusted_only),
-            max_memory=float(args.max_memory))  # a smaller limit must refuse, not hit
+            max_memory=float(args.max_memory),  # a smaller limit must refuse, not hit
+            load_model=args.load_model, mu=args.mu, R_star=args.R_star)
         self.fields = ["sigma_global", "points_global"]
         extra = {"sigma": ["sigma"], "principal": ["principal", "angle"],
                  "max_principal": ["max_principal"]}
@@ -252,7 +253,8 @@ class _Run:
                 scheme=a.scheme, element_length=a.element_length,
                 disk_elements=a.disk_elements, points=a.points, grid=a.grid,
                 line_angle=a.line_angle, trusted_only=a.trusted_only,
-                max_memory=a.max_memory)
+                max_memory=a.max_memory, load_model=a.load_model, mu=a.mu,
+                R_star=a.R_star)
             op.prepare()
         op.build_notes = list(self.notes.get(key, {}))
         if ckey is not None:
@@ -482,7 +484,7 @@ class _Run:
                   f"{w[2]}, {w[0]:.1%}); their stress is that of the balanced part "
                   "(attribute imbalance_relative)")
         t = time.perf_counter()
-        scheme = next(iter(self.ops.values())).scheme
+        solver = next(iter(self.ops.values())).solver
         with h5py.File(tmp, "a") as f:
             if self.args.layout == "per-particle":
                 root = f.create_group("shapes")
@@ -494,8 +496,8 @@ class _Run:
                          for k, d, plan in self.legacy_dumps]
                 write_format1(f, dumps, self.legacy, lambda d, pid: spaths[shape_key(
                     d.shape_of(pid))], self.quantities)
-            write_run_attributes(f, self.dumps_info, scheme, st["n"],
-                                 time.perf_counter() - self.t0)
+            write_run_attributes(f, self.dumps_info, solver, st["n"],
+                                 time.perf_counter() - self.t0, self.args.R_star)
             if xtmp is not None:
                 atomic_text = xdmf_text(f, os.path.basename(self.args.output))
                 with open(xtmp, "w", encoding="utf-8") as fh:

@@ -98,7 +98,8 @@ class ShapeOperator:
 
     def __init__(self, shape: Shape, *, shear_modulus, poisson, plane="strain",
                  scheme=None, element_length=None, disk_elements=300, points="grid",
-                 grid=41, line_angle=0.0, trusted_only=False, max_memory=None):
+                 grid=41, line_angle=0.0, trusted_only=False, max_memory=None,
+                 load_model=None, mu=None, R_star=None):
         self.shape = shape
         self.plane = plane
         self.element_length = element_length
@@ -113,8 +114,11 @@ class ShapeOperator:
                       element_length=element_length, plane=plane,
                       warn_imbalance=None,  # reported once per run by the command
                       max_memory=None if max_memory is None else float(max_memory))
-        if scheme is not None:
-            kwargs["scheme"] = scheme
+        # None: the library's default
+        for name, value in (("scheme", scheme), ("load_model", load_model), ("mu", mu),
+                            ("R_star", R_star)):
+            if value is not None:
+                kwargs[name] = value
         try:
             self.solver = StressSolver(geom, **kwargs)
         except ValueError as exc:

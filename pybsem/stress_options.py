@@ -120,6 +120,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="boundary displacement representation of the BEM: quadratic, linear "
                         "or constant (the paper's constant elements); default: the "
                         "library's default (quadratic)")
+    g.add_argument("--load-model", choices=("paper", "point", "hertz"), default=None,
+                   help="how contact forces enter the BEM: paper (uniform traction on the "
+                        "element of the contact, the paper's rule), point (each force at "
+                        "its contact point, exact resultant and moment, on the true "
+                        "spheropolygon) or hertz (point, spread as a Hertz pressure and a "
+                        "Mindlin shear; about 100x slower per particle); default: the "
+                        "library's default (docs/bem.md)")
+    g.add_argument("--mu", type=float, default=None, metavar="MU",
+                   help="hertz: the friction coefficient of the Mindlin shear (default: "
+                        "the library's, 0.5, the paper's)")
+    g.add_argument("--R-star", type=float, default=None, metavar="R", dest="R_star",
+                   help="hertz: effective contact radius, m (default: the sphero-radius; "
+                        "disks: the radius)")
     g.add_argument("--shear-modulus", type=float, default=2e9, metavar="G",
                    help="shear modulus, Pa (default 2e9, the paper's)")
     g.add_argument("--poisson", type=float, default=0.2, metavar="NU",
@@ -188,6 +201,10 @@ def options_error(args):
         return UsageError(f"--poisson must be in (-1, 0.5), got {args.poisson}")
     if args.element_length is not None and not args.element_length > 0:
         return UsageError(f"--element-length must be > 0, got {args.element_length}")
+    if args.mu is not None and not args.mu >= 0:
+        return UsageError(f"--mu must be >= 0, got {args.mu}")
+    if args.R_star is not None and not args.R_star > 0:
+        return UsageError(f"--R-star must be > 0, got {args.R_star}")
     if args.disk_elements < 3:
         return UsageError(f"--disk-elements must be >= 3, got {args.disk_elements}")
     out_dir = os.path.dirname(os.path.abspath(args.output))

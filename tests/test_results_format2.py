@@ -252,16 +252,18 @@ def test_cache_key_covers_every_option():
 
     base = dict(shear_modulus=2e9, poisson=0.2, plane="strain", scheme=None,
                 element_length=None, disk_elements=300, points="grid", grid=41,
-                line_angle=0.0, trusted_only=False, max_memory=2.0**30)
+                line_angle=0.0, trusted_only=False, max_memory=2.0**30, load_model=None,
+                mu=None, R_star=None)
     octa = paper_shapes()[3]
     keys = {operator_key(octa, base)}
     for name, value in (("shear_modulus", 3e9), ("poisson", 0.3), ("plane", "stress"),
                         ("scheme", "linear"), ("element_length", 1e-3),
                         ("disk_elements", 200), ("points", "line"), ("grid", 43),
-                        ("line_angle", 10.0), ("trusted_only", True), ("max_memory", 1e6)):
+                        ("line_angle", 10.0), ("trusted_only", True), ("max_memory", 1e6),
+                        ("load_model", "point"), ("mu", 0.3), ("R_star", 1e-3)):
         keys.add(operator_key(octa, dict(base, **{name: value})))
     keys.add(operator_key(paper_shapes()[2], base))
-    assert len(keys) == 13
+    assert len(keys) == 16
     assert operator_key(octa, dict(base)) == operator_key(octa, base)
 
 
@@ -355,3 +357,30 @@ def test_iter_groups_and_locate(tmp_path, dumps):
         with pytest.raises(KeyError):
             locate(f, 0, 2)
     assert math.isfinite(rec[(2, 1)]["imbalance_relative"])
+
+
+def test_load_model_option_against_flamant(tmp_path):
+    """--load-model point: each force at its contact point; a disk under diametral loads
+    then has the Flamant field (closed form) inside r < 0.8 R to 5e-3 of P / (pi R), where
+    the paper's element-traction rule is off by several per cent; the model is recorded."""
+    from pybsem.results import read_results
+    from test_stress_cli import P_LINE, R, flamant
+
+    D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7,)))
+    errs = {}
+    for model in ("paper", "point"):
+        out = tmp_path / f"{model}.h5"
+        r = run_cli(tmp_path / "d.dump", "-o", out, "--grid", "25", "-q", "--load-model",
+                    model, "--precision", "float64")
+        assert r.returncode == 0, r.stderr
+        with h5py.File(out) as f:
+            assert f.attrs["load_model"] == model
+        rec = read_results(out)[(0, 1)]
+        rel = rec["points_global"] - rec["position"]
+        inner = np.hypot(rel[:, 0], rel[:, 1]) < 0.8 * R
+        ref = flamant(rel[:, 0], rel[:, 1], P_LINE, R)
+        errs[model] = np.abs(rec["sigma_global"][inner] - ref[inner]).max() / (P_LINE / (math.pi * R))
+    assert errs["point"] < 5e-3, errs
+    assert errs["paper"] > 10 * errs["point"], errs
+    r = run_cli(tmp_path / "d.dump", "-o", tmp_path / "x.h5", "--mu", "-1")
+    assert r.returncode == 2 and "--mu" in r.stderr
