@@ -106,3 +106,37 @@ def test_small_packing_bem_criterion(tmp_path, plugin_adds_shapes):
     assert again
     levels = list(csv.DictReader(open(out / "levels.csv")))
     assert int(levels[-1]["evaluated_so_far"]) + int(levels[-1]["screened_so_far"]) > 0
+
+
+def test_same_events_on_one_and_two_ranks(tmp_path, lmp, bsem_plugin, plugin_adds_shapes):
+    """The DEM on 2 ranks sums forces in another order (last bits), and every rank reads
+    the same dump: on this small scene the breakage events are the same."""
+    import os
+    import subprocess
+    import sys
+
+    if lmp.mpiexec is None:
+        pytest.skip("no mpiexec (mpich wheel) found")
+    env = dict(lmp.env, BSEM_PLUGIN=bsem_plugin)
+    runs = {}
+    for n in (1, 2):
+        out = tmp_path / f"np{n}"
+        cmd = [lmp.mpiexec, "-n", str(n), sys.executable, "-m", "pybsem.crush", str(INPUT),
+               "--strength", "1.2e6", "--criterion", "average", "--min-diameter", "0.03",
+               "--levels", "2e4", "1e5", "3e5", "--out", str(out), "--quiet"] + SMALL
+        res = subprocess.run(cmd, env=env, cwd=REPO, capture_output=True, text=True,
+                             timeout=600)
+        assert res.returncode == 0, res.stderr[-3000:]
+        runs[n] = (list(csv.DictReader(open(out / "breakage.csv"))),
+                   json.load(open(out / "summary.json")))
+    assert "2 by 1 by 1" in (tmp_path / "np2" / "lammps.log").read_text() or \
+        "1 by 2 by 1" in (tmp_path / "np2" / "lammps.log").read_text()
+    (e1, s1), (e2, s2) = runs[1], runs[2]
+    key = ("level", "cycle", "particle", "fragments", "shapes")
+    assert [tuple(e[k] for k in key) for e in e1] == [tuple(e[k] for k in key) for e in e2]
+    for a, b in zip(e1, e2):
+        assert float(a["criterion_value"]) == pytest.approx(float(b["criterion_value"]),
+                                                            rel=1e-9)
+    assert s1["particles"] == s2["particles"] and s1["broken"] == s2["broken"] > 0
+    assert abs(s2["relative_mass_change"]) < 1e-12
+    assert os.path.exists(tmp_path / "np2" / "crush.log")

@@ -93,7 +93,7 @@ def test_help_says_what_is_implemented(capsys):
     assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "Single-particle crushing test, --single" in text and "Packing mode, INPUT" in text
-    assert "serial" in text
+    assert "(one rank)" in text and "mpiexec -n K" in text
     for opt in ("--strength", "--weibull-m", "--criterion", "--stress-step", "--plot"):
         assert opt in text
 

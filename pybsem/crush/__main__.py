@@ -1,8 +1,9 @@
 """python -m pybsem.crush: crushing tests driven through LAMMPS (docs/breakage.md).
 
-Two modes, both serial (one rank): ``--single``, the single-particle test of
-:mod:`pybsem.crush.single` (one particle or many, ``--n``), and ``INPUT``, the crushing of a
-packing defined by a LAMMPS input (:mod:`pybsem.crush.packing`, ``inputs/crushing.in``).
+Two modes: ``--single``, the single-particle test of :mod:`pybsem.crush.single` (one
+particle or many, ``--n``; one rank), and ``INPUT``, the crushing of a packing defined by a
+LAMMPS input (:mod:`pybsem.crush.packing`, ``inputs/crushing.in``; one rank or several
+under ``mpiexec``).
 """
 
 from __future__ import annotations
@@ -42,15 +43,16 @@ def _parser():
     p = argparse.ArgumentParser(
         prog=PROG,
         description=(
-            "Crushing tests through LAMMPS and the pybsem plugin (docs/breakage.md); serial "
-            "(one rank).\n\n"
+            "Crushing tests through LAMMPS and the pybsem plugin (docs/breakage.md).\n\n"
             "Packing mode, INPUT: a LAMMPS input with the scene (inputs/crushing.in and its "
             "contract: fixes shapes, bar, qs, walls xlo, xhi, ylo; variables levels, Mbar, "
             "Cbar; no run). For each bar force level the DEM runs to the quasi-static "
             "criteria, every particle's criterion is compared with its strength, the "
             "failing particles are split (all in one cycle), and cycles repeat until one "
-            "breaks nothing (--max-cycles); fragments draw strengths for their own area.\n\n"
-            "Single-particle crushing test, --single: a disk of diameter D on a "
+            "breaks nothing (--max-cycles); fragments draw strengths for their own area. "
+            "Under mpiexec -n K the DEM runs on K ranks; every rank evaluates the same "
+            "criteria from the same dump (the BEM is not divided among the ranks).\n\n"
+            "Single-particle crushing test, --single (one rank): a disk of diameter D on a "
             "fixed floor under a force-driven bar. Load levels raise the bar force so that "
             "the Brazilian stress 2F/(pi D t) grows by --stress-step per level; at each "
             "level the DEM (LAMMPS with the pybsem plugin) runs to the quasi-static "
@@ -143,9 +145,11 @@ def _strength_model(p, a):
 def _check(p, a):
     if a.single == (a.input is not None):
         p.error("give either an INPUT file (packing mode) or --single")
-    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMI_NRANKS"):
-        if int(os.environ.get(var, "1") or 1) > 1:
-            p.error(f"runs on one rank ({var}={os.environ[var]}): start it without mpiexec")
+    if a.single:
+        for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMI_NRANKS"):
+            if int(os.environ.get(var, "1") or 1) > 1:
+                p.error(f"--single runs on one rank ({var}={os.environ[var]}): start it "
+                        "without mpiexec")
     if a.input is not None and not os.path.isfile(a.input):
         p.error(f"{a.input}: no such input file")
     if a.levels is not None and any(not (f > 0) for f in a.levels):
@@ -249,19 +253,20 @@ def _plot_packing(out, log):
     plt.close(fig)
 
 
-def _packing(a, model, out, say):
+def _packing(a, model, out, say, comm=None):
     from .packing import PackingSetup, SceneError, run_packing
 
     setup = PackingSetup(a.input, a.criterion, None if a.levels is None else tuple(a.levels),
                          a.min_diameter, a.max_cycles, variables=tuple(map(tuple, a.var)))
     try:
-        log = run_packing(setup, model, a.seed, out, say)
-    except SceneError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        log = run_packing(setup, model, a.seed, out, say, comm)
+    except (SceneError, RuntimeError) as exc:    # RuntimeError: no quasi-static state
+        if comm is None or comm.Get_rank() == 0:
+            where = "" if isinstance(exc, SceneError) else f"{a.input}: "
+            print(f"{PROG}: error: {where}{exc}", file=sys.stderr)
         return 1
-    except RuntimeError as exc:          # no quasi-static state
-        print(f"{PROG}: error: {a.input}: {exc}", file=sys.stderr)
-        return 1
+    if comm is not None and comm.Get_rank() != 0:
+        return 0
     grading = [{"level": lv, "diameter": float(x), "passing": float(y)}
                for lv, d, pas in log.gradings for x, y in zip(d, pas)]
     summary = {"input": a.input, "criterion": a.criterion, "levels": len(log.levels),
@@ -287,21 +292,28 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     _check(p, a)
     model = _strength_model(p, a)
+    comm = None
+    if a.input is not None:
+        from ..stress import mpi_world
+
+        comm = mpi_world()
+    rank = comm.Get_rank() if comm is not None else 0
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     lines = []
 
     def say(msg):
         lines.append(msg)
-        if not a.quiet:
+        if not a.quiet and rank == 0:
             print(msg, flush=True)
 
     try:
         if a.input is not None:
-            return _packing(a, model, out, say)
+            return _packing(a, model, out, say, comm)
         return _single(a, model, out, say)
     finally:
-        atomic_write_text(out / "crush.log", "\n".join(lines) + "\n")
+        if rank == 0:
+            atomic_write_text(out / "crush.log", "\n".join(lines) + "\n")
 
 
 def _single(a, model, out, say):

@@ -5,7 +5,9 @@ force level: the bar force is set, and cycles repeat: run the DEM to the quasi-s
 criteria, write the contact dump, evaluate the criterion of every particle not below the
 comminution limit, split those whose value reaches their strength (all in one cycle,
 ``pybsem.crush.fragments``), until a cycle breaks nothing (or ``max_cycles``). Fragments
-draw new strengths for their own area. Serial (one rank).
+draw new strengths for their own area. Under ``mpiexec`` LAMMPS runs on every rank
+(``comm``); every rank reads the same contact dump (after a barrier) and so decides the
+same breakage and issues the same commands.
 """
 
 from __future__ import annotations
@@ -64,11 +66,12 @@ class PackingLog:
 
 
 class _Scene:
-    def __init__(self, setup: PackingSetup, out: Path):
+    def __init__(self, setup: PackingSetup, out: Path, comm=None):
         args = ["-log", str(out / "lammps.log"), "-screen", "none", "-nocite"]
         for k, v in setup.variables:
             args += ["-var", str(k), str(v)]
-        self.lmp = open_lammps(args)
+        self.comm = comm
+        self.lmp = open_lammps(args, comm=comm)
         self.out = out
         try:
             self.lmp.file(setup.input)
@@ -89,7 +92,6 @@ class _Scene:
         self.lmp.command("variable qs equal f_qs")
         self.n_dump = 0
         # the walls, before anything moves (a scene without walls loses its particles)
-        self.lmp.command("run 0")
         _walls(self.dump(), setup.input)
 
     def settle(self, force, qs_every, max_steps):
@@ -110,7 +112,12 @@ class _Scene:
         self.n_dump += 1
         path = self.out / "dumps" / f"cycle_{self.n_dump:04d}.dump"
         path.parent.mkdir(exist_ok=True)
+        # the records of a fresh force evaluation (a run ended by fix halt may not keep
+        # its last step's records); run 0 does not advance the tangential history
+        self.lmp.command("run 0")
         self.lmp.command(f"write_contact_dump {path}")
+        if self.comm is not None:
+            self.comm.Barrier()          # the file is complete before any rank reads it
         return read_dump(path)
 
 
@@ -213,11 +220,12 @@ def _grading(dump):
     return d[order], np.cumsum(m[order]) / m.sum()
 
 
-def run_packing(setup: PackingSetup, model, seed: int, out, say=print) -> PackingLog:
+def run_packing(setup: PackingSetup, model, seed: int, out, say=print, comm=None) -> PackingLog:
     """Run the crushing programme; ``model`` a Weibull or Deterministic strength; returns
-    the :class:`PackingLog` (events, levels, gradings). ``say`` gets the progress lines."""
+    the :class:`PackingLog` (events, levels, gradings). ``say`` gets the progress lines;
+    ``comm`` an mpi4py communicator for a run on several ranks (every rank calls this)."""
     out = Path(out)
-    scene = _Scene(setup, out)
+    scene = _Scene(setup, out, comm)
     rng = np.random.default_rng(seed)
     log = PackingLog()
     t0 = time.perf_counter()
@@ -250,7 +258,6 @@ def run_packing(setup: PackingSetup, model, seed: int, out, say=print) -> Packin
                                 mat, li, force, cycle, log) if cycle <= setup.max_cycles else 0
                 if broken:
                     # the fragments' rotation: shorten the step (never lengthen it)
-                    scene.lmp.command("run 0")
                     after = scene.dump()
                     dt = dt_ratio * rotational_time_scale(after, float(mat["kn"]))
                     if dt < scene.lmp.extract_global("dt"):

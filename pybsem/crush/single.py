@@ -147,6 +147,7 @@ class _Test:
 
     def dump(self, name):
         path = self.dir / name
+        self.lmp.command("run 0")        # fresh contact records (see packing._Scene.dump)
         self.lmp.command(f"write_contact_dump {path}")
         return read_dump(path)
 
