@@ -273,11 +273,15 @@ def _packing(a, model, out, say, comm=None):
                "broken": len(log.events), "particles": log.levels[-1]["particles"],
                "initial_mass": log.initial_mass, "final_mass": log.final_mass,
                "relative_mass_change": (log.final_mass - log.initial_mass) / log.initial_mass,
-               "shapes_added": log.shapes_added, "shapes_reused": log.shapes_reused}
+               "shapes_added": log.shapes_added, "shapes_reused": log.shapes_reused,
+               "failed_not_split": log.not_split}
     atomic_write_text(out / "breakage.csv", _table(EVENT_COLUMNS, log.events))
     atomic_write_text(out / "levels.csv", _table(LEVEL_COLUMNS, log.levels))
     atomic_write_text(out / "grading.csv", _table(["level", "diameter", "passing"], grading))
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    if log.not_split:
+        say(f"{log.not_split} failing particle(s) not split: the crack left a side without "
+            "a core (docs/breakage.md 4)")
     say(f"{summary['broken']} particles broke, {summary['particles']} particles at the end, "
         f"mass change {summary['relative_mass_change']:.3g} (relative); wrote "
         f"{out / 'breakage.csv'}, levels.csv, grading.csv, summary.json")

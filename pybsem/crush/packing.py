@@ -63,6 +63,7 @@ class PackingLog:
     final_mass: float = 0.0
     shapes_added: int = 0
     shapes_reused: int = 0
+    not_split: int = 0         # failing particles whose crack left a side without a core
 
 
 class _Scene:
@@ -297,6 +298,7 @@ def _cycle(scene, dump, setup, crit, strengths, registry, model, rng, mat, li, f
     for pid, c in events:
         split = _split(dump, pid, c)
         if split is None:
+            log.not_split += 1
             continue
         parent = ParentState.from_dump(dump, pid)
         # the parent's own density (a fragment's is above the fix's), so m- + m+ = m
