@@ -162,7 +162,7 @@ def test_vertex_in_corner_region_v1_counted_once_from_lower_id(ids):
 
 @pytest.mark.parametrize("ids", [(1, 2), (2, 1)])
 def test_vertex_in_corner_region_continuous_counts_both_vertices(ids):
-    # the proposed rule (docs/reference-dem.md): every vertex's closest-feature contact,
+    # the continuous rule (docs/reference-dem.md): every vertex's closest-feature contact,
     # so a mutual corner-corner contact gives two identical contacts, like two parallel
     # edges give two: the price of a force that is continuous when features change
     sc, d = corner_scene(ids, "continuous")
@@ -210,8 +210,8 @@ def test_disk_on_polygon_face(rules):
 
 
 def test_disk_near_polygon_corner_single_contact_continuous():
-    # within ~sqrt(2 (R + a) delta) of the corner, contract v1 also counts the corner
-    # vertex against the disk (a second contact); the proposed rule tests only the
+    # within ~sqrt(2 (R + a) delta) of the corner, contact model v1 also counts the corner
+    # vertex against the disk (a second contact); the continuous rule tests only the
     # disk's centre: the exact disk-spheropolygon overlap, one contact
     R, a, d = 0.02, 1e-3, 2e-4
     B = square(0.03, a, "b")
@@ -266,7 +266,7 @@ def test_time_step_refused():
 
 def test_large_overlap_counted_and_warned():
     # a square pressed 1.25 a into a wall (its core past the line, its centre not): two
-    # vertex contacts beyond the sphero-radius, counted and warned (contract 6)
+    # vertex contacts beyond the sphero-radius, counted and warned (contact-model.md 6)
     h, a = 0.01, 1e-3
     sc = Scene([square(h, a)], [0], [[0.0, h + a - 1.25 * a]], 0.0, walls={"ylo": 0.0})
     with pytest.warns(RuntimeWarning, match="overlap beyond the sphero-radius"):
@@ -276,7 +276,7 @@ def test_large_overlap_counted_and_warned():
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_centre_past_a_wall_is_an_error(backend):
-    # contract 6: a centre with d <= 0 went through the wall (the plugin's fix bsem/wall
+    # contact-model.md 6: a centre with d <= 0 went through the wall (the plugin's fix bsem/wall
     # message); a disk's overlap beyond R always means this
     R = 0.02
     sc = Scene([disk(R)], [0], [[0.0, -0.005]], 0.0, walls={"ylo": 0.0}, ids=[7],
@@ -301,7 +301,7 @@ def test_centre_past_a_wall_is_an_error(backend):
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_disk_centre_inside_disk_is_an_error(backend):
-    # contract 6: delta > min(R1, R2) between two disks (no core error can fire); the
+    # contact-model.md 6: delta > min(R1, R2) between two disks (no core error can fire); the
     # smaller disk is named first, equal radii: the lower id
     sc = Scene([disk(0.02), disk(0.01)], [0, 1], [[0.0, 0.0], [0.019, 0.0]], 0.0, ids=[3, 5],
                backend=backend)

@@ -1,9 +1,8 @@
 """pybsem.dem: the total force is continuous when a vertex slides past a corner (the closest
 feature changes edge -> vertex -> next edge), with and without friction.
 
-The proposed rules ("continuous", docs/reference-dem.md) pass; contract v1's corner rule and
-feature-keyed history are shown to jump, by the amounts predicted (the question raised with
-the lead)."""
+The continuous rules ("continuous", docs/reference-dem.md) pass; contact model v1's corner
+rule and feature-keyed history are shown to jump, by the amounts predicted."""
 
 import math
 
@@ -60,7 +59,7 @@ def test_frictionless_corner_slide_is_continuous(ids):
 
 @pytest.mark.parametrize("ids", [(1, 2), (2, 1)])
 def test_v1_corner_rule_jumps_by_one_contact(ids):
-    # contract v1: before the corner, (diamond vertex, big's top edge) plus (big's corner,
+    # contact model v1: before the corner, (diamond vertex, big's top edge) plus (big's corner,
     # diamond's vertex) are both counted; at x = 0.02 the first becomes vertex-vertex and
     # the pair is deduplicated: the force drops by a whole contact, kn * delta
     xs = 0.02 + np.arange(-5, 5) * 1e-6

@@ -1,4 +1,4 @@
-"""pybsem.dem: integration (contract 5), tangential history and Coulomb limit (3), the bar
+"""pybsem.dem: integration (contact-model.md 5), tangential history and Coulomb limit (3), the bar
 (4), quasi-static criteria (7), energy conservation."""
 
 import math
@@ -25,8 +25,8 @@ def D(f, v, alpha):
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_one_step_by_hand(backend, gamma):
     """A disk between the floor and the bar, every term on: local damping, normal dashpot,
-    friction, bar damping (and the proposed viscous damping gamma). One step computed here
-    from contract sections 3-5."""
+    friction, bar damping (and the optional viscous damping gamma). One step computed here
+    from contact-model.md sections 3-5."""
     R, dt = 0.02, 1e-5
     alpha, zeta, cb, M, Fy = 0.3, 0.2, 1e3, 5.0, -2e5
     s0 = np.array([0.1, R - 1e-4])
@@ -245,7 +245,7 @@ def test_quasistatic_defaults_and_energy_parts():
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_displacement_check_warns_once_then_stops(backend):
-    """Contract 6: after the drift, s = (|v| + |omega| r) dt; 2 s > a_min/2 warns once per
+    """contact-model.md 6: after the drift, s = (|v| + |omega| r) dt; 2 s > a_min/2 warns once per
     run, 2 s > w_min/2 is an error naming the particle, its speed, dt and the dt to use."""
     import warnings
 

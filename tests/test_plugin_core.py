@@ -325,7 +325,7 @@ def test_square_vertex_on_edge_force_and_torque(plugin, tmp_path):
 
 
 def test_corner_corner_contact_counted_twice(plugin, tmp_path):
-    """Contract v2: a mutual corner is found from both vertices (no deduplication), two
+    """Contact model v2: a mutual corner is found from both vertices (no deduplication), two
     identical contacts (v2's price for a continuous, conservative model)."""
     delta = 4e-4
     g = (2 * A_SQ - delta) / math.sqrt(2)    # corner to corner distance 2a - delta
@@ -672,12 +672,12 @@ def test_restart_continues_exactly(plugin, tmp_path):
 
 
 # ------------------------------------------------------------------------------------------
-# against the independent reference DEM (pybsem.dem, contract v2 rules: its default)
+# against the independent reference DEM (pybsem.dem, contact model v2 rules: its default)
 # ------------------------------------------------------------------------------------------
 
 
 def test_packing_matches_reference_dem(plugin, tmp_path):
-    dem = pytest.importorskip("pybsem.dem")
+    from pybsem import dem
     from pybsem import shapes as ps
 
     rng = np.random.default_rng(7)

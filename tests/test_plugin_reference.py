@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from bsem_scenes import jammed_scene, write_shapes
+from pybsem import dem
 from pybsem.dump import read_dump
-
-dem = pytest.importorskip("pybsem.dem")
 
 
 def test_contacts_match_the_reference_dem(lmp, tmp_path):

@@ -1,4 +1,4 @@
-"""Contract v2 (docs/contact-model.md section 2): the plugin against the reference DEM
+"""Contact model v2 (docs/contact-model.md section 2): the plugin against the reference DEM
 (pybsem.dem, its default rules = v2) on the cases that v2 changed, and on batches of
 random static configurations.
 
@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from bsem_scenes import header
+from pybsem import dem
 from pybsem import shapes as ps
 from pybsem.dump import read_dump
 
-dem = pytest.importorskip("pybsem.dem")
 
 REL = 1e-10
 FLOOR_M = 1e-18    # m
@@ -399,7 +399,7 @@ def test_random_static_batch_matches_reference(random_batch):
 
 def test_random_batch_duplicate_keys_ordered_like_the_reference(random_batch):
     """v2 rows with equal (id, partner, vertex, edge) exist (mutual corners, two vertices
-    on one edge) and come in the contract's order (compared row by row above)."""
+    on one edge) and come in the contact model's order (compared row by row above)."""
     d = random_batch[0]
     C = read_dump(d / "c0.dump").contacts
     keys = list(zip(C["id"], C["partner"], C["vertex"], C["edge"]))
@@ -620,7 +620,7 @@ write_contact_dump c2.dump
 
 
 # ------------------------------------------------------------------------------------------
-# 5. fix bsem/nve2d damp_viscous (contract section 5)
+# 5. fix bsem/nve2d damp_viscous (contact-model.md section 5)
 # ------------------------------------------------------------------------------------------
 
 def test_damp_viscous_free_particle_closed_form(lmp, tmp_path):

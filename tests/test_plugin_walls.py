@@ -244,7 +244,7 @@ def test_wall_history_forgotten_between_bounces_matches_reference(lmp, tmp_path)
     spring from zero, as in the reference DEM (which forgets a contact's history the step
     it opens). The walls compact the history only for atoms in contact now or at the last
     evaluation, so a stale spring would show here."""
-    dem = pytest.importorskip("pybsem.dem")
+    from pybsem import dem
     write_shapes(tmp_path)
     n = 60000
     script = (header((0.0, 0.06, 0.0, 0.06))

@@ -7,7 +7,7 @@ Two implementations of the same rule, written separately on purpose:
 - :func:`closest_features` -- numpy, vectorised over many vertices and all edges at once
   (the twin used by :mod:`pybsem.dem.reference_numpy`).
 
-Rule (contract section 2.1, plus the two-vertex clarification of ``docs/reference-dem.md``):
+Rule (contact-model.md section 2.1, plus the two-vertex clarification of ``docs/reference-dem.md``):
 over every edge e = (A, B) of the core, ``t = clamp(((X - A).(B - A)) / |B - A|^2, 0, 1)``,
 ``Y_e = A`` if t == 0, ``B`` if t == 1, else ``A + t (B - A)``; the edge with the smallest
 squared distance ``dx*dx + dy*dy`` wins, ties keep the lower edge index. t == 0: feature
@@ -15,7 +15,7 @@ vertex e; t == 1: vertex (e+1) mod n; else edge e. A one-vertex core (disk): Y =
 A two-vertex core (segment): only edge 0 is projected on; an interior closest point is
 reported as edge 0 when X lies on its outer side (``cross(B - A, X - A) < 0``) and edge 1
 otherwise. ``inside`` is True when X is strictly inside a core of three or more vertices
-(every ``cross(B - A, X - A) > 0``), the error state of contract section 6.
+(every ``cross(B - A, X - A) > 0``), the error state of contact-model.md section 6.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ Data layout (built by :class:`pybsem.dem.scene.Scene`):
 - walls (W): ``w_id`` (1 xlo, 2 xhi, 3 ylo, 4 yhi), ``w_axis`` (0 x, 1 y), ``w_pos``,
   ``w_side`` (+1: particles on the side of larger coordinate);
 - ``bar`` (8,): present, y, v, mass, applied force, damping, total force, reaction;
-- ``params`` (9,): kn, kt, mu, damp_normal, damp_local, dt, damp_viscous, a_min, w_min; ``rules`` 0 = contract v1
+- ``params`` (9,): kn, kt, mu, damp_normal, damp_local, dt, damp_viscous, a_min, w_min; ``rules`` 0 = contact model v1
   literally, 1 = "continuous" (see docs/reference-dem.md); ``update`` 1 to add v_t dt to xi;
 - history: ``h_keys`` (sorted int64), ``h_xi``;
 - contacts: ``ci`` (cap, 6) int64 = first index, second index or -wall id, vertex, kind,
@@ -25,7 +25,7 @@ Data layout (built by :class:`pybsem.dem.scene.Scene`):
   5 the per-step displacement of particle [2] too large), vertex (code 4: the wall id),
   particle index, other particle index (code 4: -wall id); ``stats`` (2,): number of
   evaluations of a contact with delta > min(a_1, a_2), largest delta / min(a);
-- ``disp`` (12,): the per-step displacement check of contract section 6 (``params[7]`` =
+- ``disp`` (12,): the per-step displacement check of contact-model.md section 6 (``params[7]`` =
   a_min, ``params[8]`` = w_min): [0:6] the run's first warning (flag, steps done before
   it, particle index, |v|, |omega|, s), [6:12] the same for the error.
 """
@@ -97,7 +97,7 @@ def global_vertices_nb(pos, theta, shp, s_off, s_nv, s_verts, p_off, gv):
 def contact_key(i, j, v, kind, f, n_particles, rules):
     """History key: ((first * (N + 8) + second + 8) << 31) + code, second = -wall id for walls.
 
-    code = v (rules continuous, and walls always); contract v1 particle-particle:
+    code = v (rules continuous, and walls always); contact model v1 particle-particle:
     v * 65536 + (edge e: e, vertex w: 32768 + w)."""
     code = v
     if rules == RULES_V1 and kind != KIND_WALL:
@@ -111,12 +111,12 @@ def contact_key(i, j, v, kind, f, n_particles, rules):
 @njit(cache=True)
 def _vertices_on_core(first, second, o1, n1, o2, n2, a1, a2, gv, rules, pq, fk, fi, ci, cf, nc,
                       err):
-    """One direction of the pair search (contract 2): the vertices X of ``first`` (rows o1..
+    """One direction of the pair search (contact-model.md 2): the vertices X of ``first`` (rows o1..
     o1 + n1 of gv) against the core of ``second``; a contact where delta = a1 + a2 - |Y - X|
     > 0, at X + (a1 - delta / 2) u with u = (Y - X) / |Y - X|, normal -u. P -> Q (``pq``)
     records each vertex's closest feature in fk, fi; Q -> P (rules v1) skips the
     vertex-vertex pairs that P -> Q found. Returns (ci, cf, nc, ok); not ok: err is set
-    (contract 6: 1 a vertex inside the core, 2 on it, 3 a disk's centre inside a disk)."""
+    (contact-model.md 6: 1 a vertex inside the core, 2 on it, 3 a disk's centre inside a disk)."""
     for v in range(n1):
         xx = gv[o1 + v, 0]
         xy = gv[o1 + v, 1]
@@ -136,7 +136,7 @@ def _vertices_on_core(first, second, o1, n1, o2, n2, a1, a2, gv, rules, pq, fk, 
             continue  # the vertex-vertex pair (idx, v) was counted P -> Q
         delta = a1 + a2 - d
         if n1 == 1 and n2 == 1 and delta > min(a1, a2):
-            # contract 6: the centre of the smaller disk (equal: the first's) is inside
+            # contact-model.md 6: the centre of the smaller disk (equal: the first's) is inside
             err[0] = 3
             err[1] = 0
             err[2] = second if a2 < a1 else first
@@ -208,7 +208,7 @@ def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_
         ni = s_nv[si]
         ai = s_a[si]
         oi = p_off[i]
-        # contract 6: a centre on the wrong side of a line has gone through it
+        # contact-model.md 6: a centre on the wrong side of a line has gone through it
         for k in range(nw + 1):
             if k < nw:
                 axis = w_axis[k]
@@ -265,7 +265,7 @@ def detect_nb(pos, ids, order, shp, s_nv, s_a, s_rb, p_off, gv, w_id, w_axis, w_
 @njit(cache=True)
 def law_nb(nc, ci, cf, pos, vel, omega, mass, shp, s_a, bar, params, rules, update,
            h_keys, h_xi, force, torque, stats):
-    """Contact law (contract 3) for the nc detected contacts; fills force, torque, cf[:, 5:],
+    """Contact law (contact-model.md 3) for the nc detected contacts; fills force, torque, cf[:, 5:],
     ci[:, 5]; returns the new history (keys sorted, xi)."""
     kn = params[0]
     kt = params[1]
@@ -386,7 +386,7 @@ def evaluate_nb(pos, theta, vel, omega, mass, ids, order, shp, s_off, s_nv, s_ve
 @njit(cache=True)
 def _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt):
     # D(f, v) = f - alpha |f| sign(v) (Cundall), then - gamma m v (the optional viscous
-    # damping proposed in docs/reference-dem.md; gamma = 0 in contract v1)
+    # damping of docs/reference-dem.md; gamma = 0 in contact model v1)
     for i in range(vel.shape[0]):
         for d in range(2):
             f = force[i, d]
@@ -405,7 +405,7 @@ def _half_kick(vel, omega, mass, inertia, force, torque, alpha, gamma, hdt):
 
 @njit(cache=True)
 def displacement_check_nb(vel, omega, shp, s_rb, dt, a_min, w_min, disp, done, err):
-    """Contract 6, after the drift: s_max = max_i (|v_i| + |omega_i| r_i) dt (NaN: inf);
+    """contact-model.md 6, after the drift: s_max = max_i (|v_i| + |omega_i| r_i) dt (NaN: inf);
     2 s_max > a_min / 2 records the run's first warning in disp[0:6], 2 s_max > w_min / 2
     the error in disp[6:12] and err (code 5). Returns True on the error."""
     smax = -1.0
@@ -447,7 +447,7 @@ def displacement_check_nb(vel, omega, shp, s_rb, dt, a_min, w_min, disp, done, e
 def run_steps_nb(nsteps, pos, theta, vel, omega, mass, inertia, ids, order, shp, s_off, s_nv,
                  s_verts, s_a, s_rb, p_off, gv, w_id, w_axis, w_pos, w_side, bar, params, rules,
                  h_keys, h_xi, ci, cf, force, torque, err, stats, disp):
-    """nsteps of velocity Verlet in the order of contract section 5. ``force``/``torque``/
+    """nsteps of velocity Verlet in the order of contact-model.md section 5. ``force``/``torque``/
     ``bar[6]`` must hold the forces of the previous evaluation. Returns (steps done, nc, ci,
     cf, h_keys, h_xi); steps done < nsteps on an error (err)."""
     dt = params[5]

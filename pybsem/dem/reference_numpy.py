@@ -25,7 +25,7 @@ def global_vertices_np(pos, theta, shp, s_off, s_nv, s_verts):
 
 
 class ContactError(RuntimeError):
-    """An extreme state of contract section 6 that stops the run. ``code``: 1 a vertex
+    """An extreme state of contact-model.md section 6 that stops the run. ``code``: 1 a vertex
     inside another particle's core, 2 on it, 3 the centre of disk ``i`` inside disk ``j``,
     4 the centre of particle ``i`` past a wall or the bar (``vertex`` = the wall id, ``j`` =
     -wall id), 5 the per-step displacement of particle ``i`` too large (``vertex`` = ``j`` =
@@ -77,7 +77,7 @@ def detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules):
             if do_pq:
                 r, delta, p, N = _direction(Xi, Xj, ai, aj, i, j)
                 if ni == 1 and nj == 1 and delta[0] > min(ai, aj):
-                    # contract 6: the smaller disk's centre (equal radii: P's) is inside
+                    # contact-model.md 6: the smaller disk's centre (equal radii: P's) is inside
                     raise ContactError(3, 0, *((j, i) if aj < ai else (i, j)))
                 for v in range(ni):
                     if r["kind"][v] == KIND_VERTEX:
@@ -102,7 +102,7 @@ def detect_np(pos, ids, shp, s_nv, s_a, s_rb, gv, p_off, walls, bar, rules):
         X = gv[p_off[i]:p_off[i] + ni]
         for wid, axis, c, side in lines:
             if not side * (pos[i, axis] - c) > 0.0:
-                raise ContactError(4, wid, i, -wid)  # contract 6: the centre went through
+                raise ContactError(4, wid, i, -wid)  # contact-model.md 6: the centre went through
         for v in range(ni):
             for wid, axis, c, side in lines:
                 d = side * (X[v, axis] - c)
@@ -196,7 +196,7 @@ def evaluate_np(pos, theta, vel, omega, mass, ids, shp, s_off, s_nv, s_verts, s_
 
 
 def displacement_check_np(vel, omega, rb, dt, a_min, w_min, disp, done):
-    """Contract 6 after the drift (the numba ``displacement_check_nb`` again): s_max =
+    """contact-model.md 6 after the drift (the numba ``displacement_check_nb`` again): s_max =
     max_i (|v_i| + |omega_i| r_i) dt, NaN as inf; fills disp[0:6] (the run's first
     warning) or disp[6:12] and raises ContactError(5, -1, i, -1) on the error."""
     if vel.shape[0] == 0:
@@ -218,8 +218,8 @@ def displacement_check_np(vel, omega, rb, dt, a_min, w_min, disp, done):
 
 
 def damped(f, v, alpha, gamma=0.0, m=None):
-    """Cundall's local damping D(f, v) = f - alpha |f| sign(v) (contract section 5), then
-    the optional viscous term - gamma m v (docs/reference-dem.md; 0 in contract v1)."""
+    """Cundall's local damping D(f, v) = f - alpha |f| sign(v) (contact-model.md section 5), then
+    the optional viscous term - gamma m v (docs/reference-dem.md; 0 in contact model v1)."""
     out = f - alpha * np.abs(f) * np.sign(v)
     if gamma != 0.0:
         out = out - gamma * m * v
