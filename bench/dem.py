@@ -21,8 +21,8 @@ Runs are interleaved (ours, theirs, ours, theirs, ... for each N and rank count)
 medians taken. The LAMMPS timing breakdown (Pair, Neigh, Comm, Modify, Output, Other) is
 read from each log.
 
-    python bench/dem.py --sizes 100 400 1600 6400 --ranks 1 2 --repeats 3
-    LMP="/path/to/lmp" LAMMPS_PLUGIN_PATH=/tmp/bench_build python bench/dem.py --quick
+    python bench/dem.py --sizes 400 1600 6400 --ranks 1 2 --repeats 3
+    LMP="/path/to/lmp" LAMMPS_PLUGIN_PATH=$PWD/build/bench python bench/dem.py --quick
 
 Environment: LMP (default `lmp`: the console script that auto-loads the installed plugin),
 MPIEXEC (default `mpiexec`), BENCH_WORK (work directory, default bench/_work).
