@@ -193,3 +193,13 @@ def test_bem_point_forces_against_the_fem_deep_inside():
         err[model] = np.abs(bem - ref).max(axis=1).max() / S
     assert err["point"] < 1e-3                           # measured 2.1e-4 (FEM-limited)
     assert err["paper"] > 2e-2                           # measured 5.7e-2
+
+
+def test_contacts_command_refuses_unknown_names(capsys):
+    from pybsem.validate.__main__ import main
+
+    assert main(["contacts", "--models", "point,lumped", "--report-only"]) == 2
+    err = capsys.readouterr().err
+    assert "'lumped'" in err and "point, hertz, paper" in err
+    assert main(["contacts", "--cases", "octagon", "--report-only"]) == 2
+    assert "'octagon'" in capsys.readouterr().err

@@ -9,7 +9,8 @@ Sub-commands::
              [--lengths 1e-3,5e-4,2.5e-4] [--out docs] [--quick] [--fem-cache DIR]
              [--report-only]
     report [--out docs]                 # rewrite docs/validation.md's tables from the CSVs
-    all [--out docs] [--quick]          # every case above, then docs/validation.md tables
+    all [--out docs] [--quick]          # every case above but contacts (~half an hour on
+                                        # its own), then docs/validation.md tables
 
 Outputs go to ``OUT/figures/validation_*.csv`` and ``validation_*.png``; ``all`` also
 rewrites the measured-tables block of ``OUT/validation.md``.
@@ -85,8 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--cases", type=_strs, default=None,
                    help="brazilian_octagon,three_passive,active_corner,disk_four (default all)")
     c.add_argument("--models", type=_strs, default=None,
-                   help="BEM load models (default paper,point,hertz; those StressSolver does "
-                        "not accept are reported and skipped)")
+                   help="BEM load models (default paper,point,hertz)")
     c.add_argument("--schemes", type=_strs, default=None,
                    help="BEM schemes (default quadratic,constant)")
     c.add_argument("--lengths", type=_floats, default=None,
@@ -196,6 +196,9 @@ def run_all(out="docs", quick=False, stability=True, log=print):
 def write_report(out="docs", log=print):
     import os
 
+    from .._files import atomic_write_text
+    from . import contacts_report
+
     path = os.path.join(out, "validation.md")
     block = measured_block(out)
     if os.path.exists(path):
@@ -206,9 +209,10 @@ def write_report(out="docs", log=print):
             text = text.rstrip() + "\n\n## Measured tables\n\n" + block + "\n"
     else:
         text = "# Validation\n\n## Measured tables\n\n" + block + "\n"
-    with open(path, "w") as fh:
-        fh.write(text)
+    atomic_write_text(path, text)
     log(f"wrote {path}")
+    if os.path.exists(os.path.join(out, "figures", "validation_contacts.csv")):
+        contacts_report.write_section(out, log)  # the contact-load tables, from their CSVs
 
 
 def main(argv=None) -> int:
@@ -242,8 +246,18 @@ def main(argv=None) -> int:
                               cases=args.cases if args.part == "dem" else None)
         return 0
     if args.cmd == "contacts":
+        from ..bem.assembly import SCHEMES
+        from ..bem.loads import LOAD_MODELS
         from . import contacts, contacts_report
 
+        bad = [m for m in (args.models or ()) if m not in LOAD_MODELS]
+        bad += [c for c in (args.cases or ()) if c not in contacts.cc.CASES]
+        bad += [s for s in (args.schemes or ()) if s not in SCHEMES]
+        if bad:
+            print(f"contacts: unknown {', '.join(map(repr, bad))} (load models: "
+                  f"{', '.join(LOAD_MODELS)}; cases: {', '.join(contacts.cc.CASES)}; schemes: "
+                  f"{', '.join(SCHEMES)})", file=sys.stderr)
+            return 2
         if not args.report_only:
             from .fem import fem_available
 

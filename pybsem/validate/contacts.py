@@ -9,7 +9,7 @@
    traction proportional to the pressure) and for Hertz patches (half-width from the
    contact's ``R*``, Cattaneo-Mindlin tangential traction with ``mu``); the finest mesh is
    the reference, the others give its convergence;
-2. the BEM (``pybsem.StressSolver``) for every load model it accepts (``paper``, ``point``,
+2. the BEM (``pybsem.StressSolver``) for every load model (``paper``, ``point``,
    ``hertz``), scheme and element length, at the same sample points; ``paper`` and
    ``point`` are compared with the point-like reference, ``hertz`` with the Hertz one.
 
@@ -146,19 +146,11 @@ def reference(case, loads, points, band, levels=LEVELS, log=print):
 
 
 def _solver(shape, model, scheme, h):
-    """A StressSolver for ``model``, or None when this pybsem has no such load model."""
+    """The StressSolver of one row of the study."""
     import pybsem
 
-    try:
-        return pybsem.StressSolver(shape, element_length=h, scheme=scheme, load_model=model,
-                                   shear_modulus=G, poisson=NU, warn_imbalance=None)
-    except TypeError as exc:  # a solver without the load_model keyword: the paper's rule
-        if "load_model" not in str(exc):
-            raise
-        if model != "paper":
-            return None
-        return pybsem.StressSolver(shape, element_length=h, scheme=scheme,
-                                   shear_modulus=G, poisson=NU, warn_imbalance=None)
+    return pybsem.StressSolver(shape, element_length=h, scheme=scheme, load_model=model,
+                               shear_modulus=G, poisson=NU, warn_imbalance=None)
 
 
 def _hertz_kwargs(case, model):
@@ -170,17 +162,14 @@ def _hertz_kwargs(case, model):
 
 def bem_rows(case, points, band, refs, models=MODELS, schemes=SCHEMES, lengths=LENGTHS,
              repeats=7, log=print):
-    """BEM errors per model, scheme, element length and band; the missing models."""
-    rows, missing = [], []
+    """BEM errors per model, scheme, element length and band."""
+    rows = []
     for model in models:
         ref, S = refs["hertz" if model == "hertz" else "point"]
         for scheme in schemes:
             for h in lengths:
                 t0 = time.perf_counter()
                 solver = _solver(case.shape, model, scheme, h)
-                if solver is None:
-                    missing.append(model)
-                    break
                 kw = dict(forces=case.forces, at=case.points, roles=case.roles,
                           **_hertz_kwargs(case, model))
                 with warnings.catch_warnings():
@@ -203,9 +192,7 @@ def bem_rows(case, points, band, refs, models=MODELS, schemes=SCHEMES, lengths=L
                 log(f"  bem {case.name} {model}/{scheme} L={h * 1e3:g} mm: deep {d['deep']:.2e}"
                     f" 2-5mm {d['2-5mm']:.2e} 0.5-2mm {d['0.5-2mm']:.2e} "
                     f"boundary {d['boundary']:.2e}")
-            if model in missing:
-                break
-    return rows, sorted(set(missing))
+    return rows
 
 
 def paper_loads_rows(case, points, band, level, h=1e-3, log=print):
@@ -287,8 +274,6 @@ def hertz_axis(lengths=LENGTHS, levels=LEVELS[-2:], models=("hertz",), log=print
     for model in models:
         for h in lengths:
             solver = _solver(case.shape, model, "quadratic", h)
-            if solver is None:
-                break
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 s = solver.stress(pts, forces=case.forces, at=case.points, roles=case.roles,
@@ -350,12 +335,12 @@ def _cached_reference(case, loads, points, band, levels, cache, log):
 
 def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="docs",
         quick=False, figures=True, cache=None, log=print):
-    """The whole study; returns (BEM rows, FEM rows, Hertz rows, missing models).
+    """The whole study; returns (BEM rows, FEM rows, Hertz rows).
 
     ``cache``: a folder keeping the FEM references between runs (None: none).
     """
     levels = QUICK_LEVELS if quick else LEVELS
-    bem, fem, missing = [], [], set()
+    bem, fem = [], []
     for name in cases:
         case = cc.make_case(name)
         points, band, _ = cc.sample_points(case)
@@ -373,20 +358,16 @@ def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="do
                 for b, (n, _, mx, _) in band_errors(eff, 0 * eff, band, S).items():
                     fem.append({"case": name, "loads": "patch effect", "band": b,
                                 "diff_max": mx})
-        r, miss = bem_rows(case, points, band, refs, models, schemes, lengths, log=log)
-        bem += r
+        bem += bem_rows(case, points, band, refs, models, schemes, lengths, log=log)
         bem += paper_loads_rows(case, points, band, levels[-1], log=log)
-        missing |= set(miss)
     hertz = hertz_axis(lengths, levels=levels[-2:], log=log) if "hertz" in models else []
     fig = os.path.join(out, "figures")
     write_rows(bem, os.path.join(fig, "validation_contacts.csv"), BEM_FIELDS)
     write_rows(fem, os.path.join(fig, "validation_contacts_fem.csv"), FEM_FIELDS)
     if hertz:
         write_rows(hertz, os.path.join(fig, "validation_contacts_hertz.csv"), HERTZ_FIELDS)
-    if missing:
-        log("load models this StressSolver does not accept: " + ", ".join(sorted(missing)))
     if figures:
         from . import contacts_report
 
         contacts_report.figures(out, log=log)
-    return bem, fem, hertz, sorted(missing)
+    return bem, fem, hertz

@@ -140,10 +140,7 @@ def section(out="docs"):
     hz = _rows(out, "validation_contacts_hertz.csv")
     lines = [BEGIN, ""]
     models = list(dict.fromkeys(r["model"] for r in bem))
-    lines.append("Load models measured: " + ", ".join(f"`{m}`" for m in models) + "; "
-                 "missing from this StressSolver: "
-                 + (", ".join(f"`{m}`" for m in ("paper", "point", "hertz")
-                              if m not in models) or "none") + ".")
+    lines.append("Load models measured: " + ", ".join(f"`{m}`" for m in models) + ".")
     if fem:
         lines += ["", "### FEM reference: convergence (max |level - finest| / S per band)",
                   "", "| case | loads | h (mm) | grading | DOF | deep | 2-5 mm | 0.5-2 mm "
@@ -197,7 +194,7 @@ def section(out="docs"):
                                                       for b in cc.BANDS[:3])
                              + f" | {d['deep']['imbalance_moment']:.1e} |")
         default = "point" if "point" in models else "paper"
-        lines += ["", f"Targets with the defaults (`{default}`, quadratic, L = 1 mm): deep "
+        lines += ["", f"Targets for `{default}`, quadratic, L = 1 mm: deep "
                   f"<= {100 * TARGET_DEEP:g} %, 2-5 mm <= {100 * TARGET_MID:g} %, deep error "
                   f"cut >= {TARGET_RATIO:g}x from L = 1 to 0.5 mm:", "",
                   "| case | deep (%) | 2-5 mm (%) | ratio | FEM deep accuracy (%) | verdict |",
