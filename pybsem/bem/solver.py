@@ -477,8 +477,12 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
         """Stress at interior points of a traction-loaded particle.
 
         Give either a per-element ``traction`` or a contact set (``forces``, ``at``,
-        ``roles`` and optionally ``vertices``/``edges``), which is mapped to element
-        tractions by :func:`pybsem.bem.coupling.assign_contacts`.
+        ``roles`` and optionally ``vertices``/``edges``). The solver's ``load_model``
+        says how the contacts enter: ``"paper"`` maps them to element tractions
+        (:func:`pybsem.bem.coupling.assign_contacts`); ``"point"`` and ``"hertz"`` put
+        each force at its contact point, or spread it as a Hertz/Mindlin patch, with its
+        exact resultant and moment (:mod:`pybsem.bem.contact_models`; ``roles`` are then
+        only checked).
 
         The load is made self-equilibrated first (the L2-smallest uniform + rotational
         correction, :func:`pybsem.bem.regularise.balancing_projection`): the stress is
