@@ -42,7 +42,7 @@ def write_shapes(directory):
 
 
 def header(box, density=1000.0):
-    """Units, atom style, the box (xlo, xhi, ylo, yhi); one processor column along x."""
+    """Units, atom style, the box (xlo, xhi, ylo, yhi); the ranks split the box along x only."""
     return lammps_input.preamble(processors="* 1 1") + lammps_input.box(*box)
 
 
