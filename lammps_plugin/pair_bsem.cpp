@@ -326,6 +326,15 @@ void PairBsem::compute(int eflag, int vflag)
       const double dx = x[Q][0] - x[P][0], dy = x[Q][1] - x[P][1];
       const double radsum = radius[P] + radius[Q];
       if (dx * dx + dy * dy > radsum * radsum * (1.0 + 1e-9)) continue;
+      // the vertex search below takes long enough to bring both atoms' history rows
+      // (first two slots) into the cache meanwhile, should they be in contact
+      if (hist) {
+        const double *rowP = history->slots(P), *rowQ = history->slots(Q);
+        __builtin_prefetch(rowP);
+        __builtin_prefetch(rowP + 8);
+        __builtin_prefetch(rowQ);
+        __builtin_prefetch(rowQ + 8);
+      }
 
       const BsemShape &shP = fshape->shape(sh[P]);
       const BsemShape &shQ = fshape->shape(sh[Q]);
