@@ -184,6 +184,16 @@ class ContactModelMethods:
         q, _ = pull_inside(self.boundary, p, np.inf, 1e-6 * self.element_length)
         return q
 
+    def _cached_evaluation_points(self, p, key):
+        """:meth:`evaluation_points` of a point set, kept with its operators."""
+        x = self._eval_pts.get(key)
+        if x is None:
+            x = self.evaluation_points(p)
+            self._eval_pts[key] = x
+            while len(self._eval_pts) > max(self.cache_size, 1):
+                self._eval_pts.popitem(last=False)
+        return x
+
     def _require_paper(self, what):
         if self.load_model != "paper":
             raise ValueError(f"{what} with contact forces is the paper's coupling: it needs "
@@ -221,7 +231,7 @@ class ContactModelMethods:
         (``force``, ``moment``: the net of the remainder load the BEM solves, i.e. of the
         data up to the remainder's discretisation; ``contact_*``: of the data)."""
         cl = self._contact_set(f, q, pid, k, roles, vertices, edges)
-        x = self.evaluation_points(p)
+        x = self._cached_evaluation_points(p, key)
         if self.load_model == "point":
             sigma, Ts = point_stress(cl, x, self._remainder_operator(p, key),
                                                     self.n_elements, self.backend)

@@ -206,6 +206,7 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
         self._disp_ops = OrderedDict()
         self._pinfo = OrderedDict()
         self._rem_ops = OrderedDict()
+        self._eval_pts = OrderedDict()
         self._table = None
 
     # -- memory -----------------------------------------------------------------------
@@ -393,6 +394,7 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
         self._disp_ops.clear()
         self._pinfo.clear()
         self._rem_ops.clear()
+        self._eval_pts.clear()
 
     def _point_info(self, p, key):
         """Cached masks of a point set: inside the BEM boundary, trusted."""
