@@ -95,13 +95,14 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
     cache_size : int, optional
         How many evaluation-point sets keep their stress operator (LRU).
     load_model : {"point", "hertz", "paper"}, optional
-        How contact forces enter (``docs/bem.md``, "Load models"). ``"point"``
-        (default): each force at its contact point with its exact resultant and moment
-        (singularity subtraction with the Flamant-Cerruti half-plane field), on the
-        boundary of the true spheropolygon (vertex arcs included). ``"hertz"``: the same
-        with each force spread as a Hertz pressure and a Cattaneo-Mindlin shear.
-        ``"paper"``: the paper's rule (uniform traction on the element of the contact,
-        active contacts decomposed on the two edges' normals) on the dilated polygon.
+        How contact forces enter (``docs/bem.md``, section 10). ``"point"``: each
+        force at its contact point with its exact resultant and moment (singularity
+        subtraction with the Flamant-Cerruti half-plane field), on the boundary of the
+        true spheropolygon (vertex arcs included). ``"hertz"``: the same with each force
+        spread as a Hertz pressure and a Cattaneo-Mindlin shear. ``"paper"``: the
+        paper's rule (uniform traction on the element of the contact, active contacts
+        decomposed on the two edges' normals) on the dilated polygon.
+        Default: ``"paper"``.
     mu : float, optional
         Friction coefficient of the ``hertz`` model's Mindlin shear (the paper: 0.5).
     R_star : float or None, optional
