@@ -1,5 +1,9 @@
 """Finite element reference for the Brazilian disk: scikit-fem, quadratic (P2) triangles.
 
+:class:`ElasticFEM` is the plane-strain machinery (assembly, rigid-mode removal,
+factorisation, point location, stress at points) it shares with the contact-load
+reference of :mod:`pybsem.validate.fem_contacts` (P4 on the same kind of curved mesh).
+
 Independent of the BEM code. Needs the optional ``fem`` extra (``scikit-fem``, ``triangle``;
 ``pyamg`` for meshes beyond ~50k DOF). Plane strain, isoparametric P2 triangles on a
 curved-edge mesh of the disk (boundary edge midpoints on the circle), mesh nodes at the four
