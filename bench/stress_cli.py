@@ -149,11 +149,10 @@ def run_stress(dump, ranks, out, cache):
 
 
 def git_commit():
+    """HEAD's short id (``pybsem_modified`` in the results says whether the tree differed)."""
     p = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
                        text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--", "pybsem"], cwd=REPO,
-                           capture_output=True, text=True).stdout.strip()
-    return p.stdout.strip() + (" + uncommitted pybsem changes" if dirty else "")
+    return p.stdout.strip()
 
 
 def table(res):
@@ -211,7 +210,10 @@ def main(argv=None):
     a = ap.parse_args(argv)
     log = lambda s: print(s, flush=True)    # noqa: E731
     res = dict(kind="stress_scale", date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-               commit=git_commit(), load_start=os.getloadavg()[0], cases={})
+               commit=git_commit(), load_start=os.getloadavg()[0], cases={},
+               pybsem_modified=bool(subprocess.run(
+                   ["git", "status", "--porcelain", "--", "pybsem"], cwd=REPO,
+                   capture_output=True, text=True).stdout.strip()))
     for n in [int(x) for x in a.sizes.split(",")]:
         dump = make_dump(n, log)
         case = res["cases"].setdefault(str(n), {})

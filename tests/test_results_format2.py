@@ -305,15 +305,17 @@ def test_xdmf_references_existing_datasets(tmp_path, dumps):
 
 @pytest.mark.parametrize("layout", ["per-particle", "stacked"])
 def test_read_results_reads_format1_files(tmp_path, layout):
-    """Files written by format 1 (both of its layouts; kept in tests/data) read into the
-    values a format-2 run computes now (1e-9 of each particle's largest stress)."""
+    """Files written by format 1 (both of its layouts; kept in tests/data, made with the
+    paper's load model) read into the values a format-2 run with that model computes now
+    (1e-9 of each particle's largest stress)."""
     from pybsem.results import read_results
 
     old = read_results(os.path.join(DATA, f"results_format1_{layout}.h5"))
     D.write_dump(tmp_path / "d.dump", disk_dump(thetas=(0.7, -2.1, 0.3)))
     out = tmp_path / "new.h5"
+    # the fixtures were computed with the paper's rule
     assert run_cli(tmp_path / "d.dump", "-o", out, "--grid", "6", "-q", "--precision",
-                   "float64").returncode == 0
+                   "float64", "--load-model", "paper").returncode == 0
     new = read_results(out)
     assert list(old) == list(new) == [(0, 1), (0, 3), (0, 5)]
     for key, rec in old.items():

@@ -207,7 +207,10 @@ def test_patch_octagon(tmp_path):
     p = tmp_path / "patch.dump"
     D.write_dump(p, patch_dump())
     out = tmp_path / "patch.h5"
-    r = run_cli(p, "-o", out, "--layout", "per-particle", "--grid", "15", "--particles", "1", "-q")
+    # the paper's rule: one force per element at its midpoint is the element's uniform
+    # traction (with point loads it would be 128 point forces)
+    r = run_cli(p, "-o", out, "--layout", "per-particle", "--grid", "15", "--particles", "1",
+                "-q", "--load-model", "paper")
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         assert list(f["dumps/0/ids"][:]) == [1]
@@ -595,16 +598,18 @@ def test_memory_guard_is_a_clean_error(tmp_path):
     D.write_dump(tmp_path / "p.dump", patch_dump())
     out = tmp_path / "out.h5"
     out.write_bytes(b"previous results")
-    r = run_cli(tmp_path / "d.dump", "-o", out, "--max-memory", "1k")
+    paper = ("--load-model", "paper")  # the element counts of the dilated polygon
+    r = run_cli(tmp_path / "d.dump", "-o", out, "--max-memory", "1k", *paper)
     _one_error_line(r, "shape 'disk'", "300 boundary elements", "--disk-elements",
                     "--max-memory")
     assert r.returncode == 1
-    r = run_cli(tmp_path / "p.dump", "-o", out, "--particles", "1", "--max-memory", "1k")
+    r = run_cli(tmp_path / "p.dump", "-o", out, "--particles", "1", "--max-memory", "1k",
+                *paper)
     line = _one_error_line(r, "shape 'octagon'", "--element-length (now the sphero-radius")
     assert r.returncode == 1 and "element_length=" not in line
     # the set-up of the octagon (~5 MiB) fits in 8 MiB, its 41-grid operator (~20 MiB) not
     r = run_cli(tmp_path / "p.dump", "-o", out, "--particles", "1", "--grid", "41",
-                "--max-memory", "8M")
+                "--max-memory", "8M", *paper)
     _one_error_line(r, "shape 'octagon'", "stress operator", "--grid (now 41)",
                     "--element-length")
     assert r.returncode == 1
