@@ -48,7 +48,7 @@ NU = 0.2
 SIZE = 0.02  # particle circumradius, m (the paper's particles: area 4 pi cm^2)
 
 
-# -- helpers (run inside the subprocess) ---------------------------------------------------
+# -- shared functions (run inside the subprocess) ------------------------------------------
 
 def _solver(shape, scheme=None, **kw):
     import pybsem
