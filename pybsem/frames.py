@@ -9,9 +9,15 @@ Public API::
 
     rotation(theta) -> (2, 2)                          # R(theta)
     to_local(points, forces, position, theta)          # global contact rows -> local frame
-    to_global(points, position, theta)                 # local points -> global
-    rotate_stress(sigma, theta)                        # local -> global: R s R^T
+    to_global(points, position, theta, out=None)       # local points -> global
+    rotate_stress(sigma, theta, out=None)              # local -> global: R s R^T
     principal_stresses(sigma) -> (m, 3)                # sigma_1, sigma_2, angle of sigma_1
+
+``theta`` is one angle, or an array of angles that broadcasts against the rows (``(m,)``
+for ``(m, 2)`` points or ``(m, 3)`` tensors, ``(k, 1)`` for a batch ``(k, m, .)`` of k
+particles). The cosines and sines are taken entry by entry with ``math`` and the formulas
+are the same, so a batch gives bitwise the rows of one call per particle. Give one angle
+per particle (``(k, 1)``), not one per point: each entry costs a ``math.cos`` call.
 """
 
 from __future__ import annotations
@@ -30,13 +36,25 @@ def rotation(theta: float) -> np.ndarray:
 
 
 def _cos_sin(theta):
-    """cos and sin of a scalar or of each entry of an array (``math``, entry by entry, so
-    that a batch gives the same bits as one particle at a time)."""
+    """cos and sin of a scalar or of each entry of an array, in its shape (``math``, entry
+    by entry, so that a batch gives the same bits as one particle at a time)."""
     if np.ndim(theta) == 0:
         t = float(theta)
         return math.cos(t), math.sin(t)
-    t = np.asarray(theta, dtype=float).reshape(-1).tolist()
-    return (np.array([math.cos(x) for x in t]), np.array([math.sin(x) for x in t]))
+    a = np.asarray(theta, dtype=float)
+    t = a.reshape(-1).tolist()
+    return (np.array([math.cos(x) for x in t]).reshape(a.shape),
+            np.array([math.sin(x) for x in t]).reshape(a.shape))
+
+
+def _rows_out(out, shape):
+    """``out`` (any float type: each value is rounded once into it) or a new float64
+    array of ``shape``."""
+    if out is None:
+        return np.empty(shape)
+    if out.shape != shape:
+        raise ValueError(f"out has the shape {out.shape}, expected {shape}")
+    return out
 
 
 def to_local(points, forces, position, theta):
@@ -72,27 +90,50 @@ def to_local(points, forces, position, theta):
     return pts, frc
 
 
-def to_global(points, position, theta):
-    """Local points (m, 2) to the global frame: ``X = s + R(theta) x``.
+def to_global(points, position, theta, out=None):
+    """Local points to the global frame: ``X = s + R(theta) x``.
 
-    ``position`` (2,) is the particle's centroid (zeros for a vector such as a force).
+    Parameters
+    ----------
+    points : (m, 2) or (..., m, 2) array_like
+        Local points (m); a vector such as a force with a zero ``position``.
+    position : (2,) or (..., 2) array_like
+        The centroid ``s`` (m): one for all rows, or broadcasting against the rows
+        (``(m, 2)`` one per row, ``(k, 1, 2)`` one per particle of a ``(k, m, 2)`` batch).
+    theta : float or array_like
+        Orientation (rad): one, or broadcasting against ``points[..., 0]``.
+    out : ndarray, optional
+        The result's array (any float type; each value is rounded once into it).
+
+    Returns
+    -------
+    ndarray, the broadcast shape of the rows with 2 columns
     """
     p = np.atleast_2d(np.asarray(points, dtype=float))
     s = np.asarray(position, dtype=float)
-    c, sn = math.cos(theta), math.sin(theta)
-    return np.column_stack([s[0] + c * p[:, 0] - sn * p[:, 1],
-                            s[1] + sn * p[:, 0] + c * p[:, 1]])
+    c, sn = _cos_sin(theta)
+    px, py = p[..., 0], p[..., 1]
+    sx, sy = s[..., 0], s[..., 1]
+    shape = np.broadcast_shapes(px.shape, np.shape(sx), np.shape(c)) + (2,)
+    out = _rows_out(out, shape)
+    out[..., 0] = sx + c * px - sn * py
+    out[..., 1] = sy + sn * px + c * py
+    return out
 
 
-def rotate_stress(sigma, theta):
+def rotate_stress(sigma, theta, out=None):
     """Rotate stress tensors from the local frame to the global one: ``R s R^T``.
 
     Parameters
     ----------
-    sigma : (m, 3) array_like
+    sigma : (m, 3) or (..., m, 3) array_like
         ``sigma_xx, sigma_yy, sigma_xy`` in the local frame, Pa.
-    theta : float
-        The particle's orientation, rad (``R = R(theta)``).
+    theta : float or array_like
+        The orientation, rad (``R = R(theta)``): one, or broadcasting against
+        ``sigma[..., 0]`` (``(m,)`` one per row, ``(k, 1)`` one per particle of a
+        ``(k, m, 3)`` batch). ``-theta`` rotates global tensors back to the local frame.
+    out : ndarray, optional
+        The result's array (any float type; each value is rounded once into it).
 
     Returns
     -------
@@ -101,12 +142,13 @@ def rotate_stress(sigma, theta):
         ``xy = c s (sxx - syy) + (c^2 - s^2) sxy``.
     """
     s = np.atleast_2d(np.asarray(sigma, dtype=float))
-    c, si = math.cos(theta), math.sin(theta)
+    c, si = _cos_sin(theta)
     c2, s2, cs = c * c, si * si, c * si
-    out = np.empty_like(s)
-    out[:, 0] = c2 * s[:, 0] + s2 * s[:, 1] - 2.0 * cs * s[:, 2]
-    out[:, 1] = s2 * s[:, 0] + c2 * s[:, 1] + 2.0 * cs * s[:, 2]
-    out[:, 2] = cs * (s[:, 0] - s[:, 1]) + (c2 - s2) * s[:, 2]
+    sxx, syy, sxy = s[..., 0], s[..., 1], s[..., 2]
+    out = _rows_out(out, np.broadcast_shapes(sxx.shape, np.shape(c)) + (3,))
+    out[..., 0] = c2 * sxx + s2 * syy - 2.0 * cs * sxy
+    out[..., 1] = s2 * sxx + c2 * syy + 2.0 * cs * sxy
+    out[..., 2] = cs * (sxx - syy) + (c2 - s2) * sxy
     return out
 
 

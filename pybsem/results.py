@@ -14,8 +14,6 @@ shape group (and batch of rows) at a time. See ``docs/hdf5-format.md``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .frames import principal_stresses, rotate_stress, to_global
@@ -36,47 +34,22 @@ _STACKED_ATTRS = {"positions": "position", "theta": "theta", "ncontacts": "ncont
 _FIELDS = ("points_global", "sigma", "sigma_global", "principal", "angle", "max_principal")
 
 
-def _cos_sin_rows(theta):
-    """(k, 1) cosines and sines (``math``, entry by entry, as ``pybsem.frames`` takes them)."""
-    th = np.asarray(theta, float).reshape(-1).tolist()
-    return (np.array([math.cos(t) for t in th]).reshape(-1, 1),
-            np.array([math.sin(t) for t in th]).reshape(-1, 1))
-
-
 def rotate_rows(sigma, theta, out=None):
     """R sigma R^T of each particle: (k, m, 3) tensors, (k,) orientations (rad); into
-    ``out`` (any float type: each value is rounded once) if given.
-
-    ``pybsem.frames.rotate_stress`` with one theta per particle: the same formula and
-    operations, so each particle's rows are bitwise those of ``rotate_stress(sigma[j],
-    theta[j])``."""
-    s = np.asarray(sigma, float)
-    c, si = _cos_sin_rows(theta)
-    c2, s2, cs = c * c, si * si, c * si
-    if out is None:
-        out = np.empty_like(s)
-    sxx, syy, sxy = s[..., 0], s[..., 1], s[..., 2]
-    out[..., 0] = c2 * sxx + s2 * syy - 2.0 * cs * sxy
-    out[..., 1] = s2 * sxx + c2 * syy + 2.0 * cs * sxy
-    out[..., 2] = cs * (sxx - syy) + (c2 - s2) * sxy
-    return out
+    ``out`` (any float type) if given. ``pybsem.frames.rotate_stress`` with one theta per
+    particle (bitwise ``rotate_stress(sigma[j], theta[j])``)."""
+    return rotate_stress(sigma, np.asarray(theta, float).reshape(-1, 1), out=out)
 
 
 def global_points(points, positions, theta, out=None):
     """(k, m, 2) global points ``s_j + R(theta_j) x`` of local points: (m, 2) shared by
     every particle, or (k, m, 2); into ``out`` if given. ``pybsem.frames.to_global`` with
-    one pose per particle (the same operations: bitwise ``to_global(points, positions[j],
-    theta[j])``)."""
+    one pose per particle (bitwise ``to_global(points, positions[j], theta[j])``)."""
     p = np.asarray(points, float)
     if p.ndim == 2:
         p = p[None, :, :]
-    pos = np.asarray(positions, float).reshape(-1, 2)
-    c, sn = _cos_sin_rows(theta)
-    if out is None:
-        out = np.empty((pos.shape[0],) + p.shape[1:])
-    out[..., 0] = pos[:, :1] + c * p[..., 0] - sn * p[..., 1]
-    out[..., 1] = pos[:, 1:] + sn * p[..., 0] + c * p[..., 1]
-    return out
+    pos = np.asarray(positions, float).reshape(-1, 1, 2)
+    return to_global(p, pos, np.asarray(theta, float).reshape(-1, 1), out=out)
 
 
 def principal_rows(sigma):

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from pybsem import frames
 
@@ -57,3 +58,43 @@ def test_principal_stresses_against_eigh():
         d = np.array([math.cos(p[i, 2]), math.sin(p[i, 2])])
         assert abs(abs(d @ v[:, 1]) - 1.0) < 1e-12
         assert -0.5 * math.pi < p[i, 2] <= 0.5 * math.pi
+
+
+def test_rotate_stress_and_to_global_per_row_equal_per_call_bitwise():
+    """One theta (and centroid) per row, or per particle of a (k, m, .) batch, gives
+    exactly the bits of one call per particle; into a float32 ``out`` the values are
+    rounded once (the float64 result rounded)."""
+    rng = np.random.default_rng(4)
+    k, m = 5, 9
+    sig = rng.normal(size=(k, m, 3)) * 1e6
+    pts = rng.normal(size=(k, m, 2)) * 1e-3
+    pos = rng.normal(size=(k, 2))
+    th = rng.uniform(-7, 7, size=k)
+    want_s = np.stack([frames.rotate_stress(sig[j], float(th[j])) for j in range(k)])
+    want_p = np.stack([frames.to_global(pts[j], pos[j], float(th[j])) for j in range(k)])
+    # a batch, one angle per particle
+    got_s = frames.rotate_stress(sig, th[:, None])
+    got_p = frames.to_global(pts, pos[:, None, :], th[:, None])
+    assert np.array_equal(got_s, want_s) and np.array_equal(got_p, want_p)
+    # flat rows, one angle (and centroid) per row
+    rows_th = np.repeat(th, m)
+    got_s = frames.rotate_stress(sig.reshape(-1, 3), rows_th)
+    got_p = frames.to_global(pts.reshape(-1, 2), np.repeat(pos, m, axis=0), rows_th)
+    assert np.array_equal(got_s, want_s.reshape(-1, 3))
+    assert np.array_equal(got_p, want_p.reshape(-1, 2))
+    # shared local points, one pose per particle; the inverse rotation with -theta
+    got_p = frames.to_global(pts[0], pos[:, None, :], th[:, None])
+    assert np.array_equal(got_p[2], frames.to_global(pts[0], pos[2], float(th[2])))
+    back = frames.rotate_stress(want_s, -th[:, None])
+    assert np.allclose(back, sig, rtol=0, atol=1e-8)
+    # rounded once into float32
+    o32 = np.empty((k, m, 3), np.float32)
+    assert frames.rotate_stress(sig, th[:, None], out=o32) is o32
+    assert np.array_equal(o32, want_s.astype(np.float32))
+    o32 = np.empty((k, m, 2), np.float32)
+    frames.to_global(pts, pos[:, None, :], th[:, None], out=o32)
+    assert np.array_equal(o32, want_p.astype(np.float32))
+    # a scalar theta keeps the one-particle result; a wrong out is refused
+    assert np.array_equal(frames.rotate_stress(sig[1], th[1]), want_s[1])
+    with pytest.raises(ValueError, match="shape"):
+        frames.rotate_stress(sig, th[:, None], out=np.empty((k, m, 2)))
