@@ -8,7 +8,7 @@
    per cent of a step otherwise): at the setup of every run, rerun or minimisation (run 0,
    the start of a run), at every step of a minimisation, at the last step of a run (for
    write_contact_dump after it), and at the steps a ContactRecordConsumer (compute
-   bsem/contact/local, fix bsem/quasistatic with `dump`) asks for. records_step() is the
+   bsem/contact/local, fix bsem/quasistatic at the steps it tests) asks for. records_step() is the
    step of the last evaluation that kept them; a consumer checks it against the current
    step. */
 #ifndef BSEM_CONTACT_RECORD_SOURCE_H

@@ -32,11 +32,9 @@ class FixBsemQuasistatic : public Fix, public ContactRecordConsumer {
 
   // "bsem/quasistatic/criteria" (dim 0): this fix's BsemQuasistaticCriteria
   void *extract(const char *, int &) override;
-  // with `dump FILE` not yet written: the records of every step it tests (every N)
-  bool wants_records(bigint step) override
-  {
-    return !dumpfile.empty() && !dump_written && step % nevery == 0;
-  }
+  // the records of every step it tests (every N): for its `dump` keyword, and because a
+  // `fix halt` on its value may end the run there, before write_contact_dump
+  bool wants_records(bigint step) override { return step % nevery == 0; }
 
  private:
   BsemQuasistaticCriteria criteria;    // thresholds in use, group, bar yes|no, cached state
