@@ -7,6 +7,8 @@ Every error names the file and the line (:class:`DumpFormatError`).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ._textformat import TextFormatError, TextSource
@@ -136,8 +138,8 @@ def _table(r: _Reader, section, nos, toks, columns, int_cols, str_cols=()):
     out = {}
     for j, name in enumerate(columns):
         col = arr[:, j]
-        if name in str_cols:
-            out[name] = col.astype("<U7") if n else np.zeros(0, "<U7")
+        if name in str_cols:  # checked at full width (ContactDump keeps "<U7")
+            out[name] = col if n else np.zeros(0, "<U7")
             continue
         kind = np.int64 if name in int_cols else np.float64
         try:
@@ -148,11 +150,14 @@ def _table(r: _Reader, section, nos, toks, columns, int_cols, str_cols=()):
             conv = int if kind is np.int64 else float
             for i, tok in enumerate(col):
                 try:
-                    conv(tok)
+                    v = conv(tok)
                 except ValueError:
                     what = "an integer" if kind is np.int64 else "a number"
                     raise r.err(int(nos[i]), f"ITEM: {section}: column {name!r}: not {what}: "
                                 f"{str(tok)!r}") from None
+                if kind is np.int64 and not -2**63 <= v < 2**63:
+                    raise r.err(int(nos[i]), f"ITEM: {section}: column {name!r}: bad values: "
+                                f"{str(tok)!r} is not a 64-bit integer")
             raise r.err(int(nos[0]), f"ITEM: {section}: column {name!r}: bad values")
         if kind is np.float64:
             bad = np.nonzero(~np.isfinite(vals))[0]
@@ -164,6 +169,42 @@ def _table(r: _Reader, section, nos, toks, columns, int_cols, str_cols=()):
     return out
 
 
+#: the values a text column may hold (the fast path hands anything else to _table)
+_TEXT_VALUES = {"role": ROLES}
+
+
+def _fast_table(r: _Reader, n, columns, int_cols, str_cols):
+    """The n rows after a section's header in one pass of numpy's C reader: (line
+    numbers, columns), or None unless they are n consecutive well-formed lines (the right
+    number of fields, integers where int_cols are, finite numbers, known text values).
+    On None nothing is consumed: :meth:`_Reader.rows` and :func:`_table` then read the
+    rows one by one and name the line and the fault."""
+    if n == 0 or r.i + n > len(r.lines):
+        return None
+    dtype = [(c, "U8" if c in str_cols else ("i8" if c in int_cols else "f8"))
+             for c in columns]
+    try:
+        with warnings.catch_warnings():  # blank lines only: "input contained no data"
+            warnings.simplefilter("ignore")
+            rows = np.loadtxt(r.lines[r.i:r.i + n], dtype=dtype, comments=None, ndmin=1)
+    except (ValueError, OverflowError):
+        return None
+    if rows.shape[0] != n:  # blank lines among them: the section goes on below
+        return None
+    out = {}
+    for c in columns:
+        v = np.ascontiguousarray(rows[c])
+        if c in str_cols:  # U8: a longer token is cut to 8 characters, never a value
+            if not np.isin(v, _TEXT_VALUES[c]).all():
+                return None
+        elif c not in int_cols and not np.isfinite(v).all():
+            return None
+        out[c] = v
+    nos = np.arange(r.i + 1, r.i + n + 1, dtype=np.int64)
+    r.i += n
+    return nos, out
+
+
 def _column_section(r, section, columns, int_cols, str_cols=()):
     """A section of rows under a column header: (row count, line numbers, columns)."""
     _, n = r.section(section)
@@ -171,6 +212,9 @@ def _column_section(r, section, columns, int_cols, str_cols=()):
     if t != list(columns):
         raise r.err(no, f"{section}: column header must be '{' '.join(columns)}', "
                     f"got {' '.join(t)!r}")
+    fast = _fast_table(r, n, columns, int_cols, str_cols)
+    if fast is not None:
+        return (n,) + fast
     nos, toks = r.rows(section, n)
     return n, nos, _table(r, section, nos, toks, columns, int_cols, str_cols)
 

@@ -256,6 +256,20 @@ CASES = {
     "wall name": (lambda L: _set(L, find(L, "-2 xhi"), "-2 ylo 0.2"), "w-2", "partner -3"),
     "self contact": (lambda L: _replace_field(L, _contact_row(L, 2), 1, "1"), "c2",
                      "itself"),
+    # a mid-section row with a field short or extra, an integer out of range, a role that
+    # only its first seven characters would make valid
+    "field missing mid-section": (lambda L: _set(L, _contact_row(L, 2),
+                                                 L[_contact_row(L, 2)].rsplit(" ", 1)[0]),
+                                  "c2", "expected 10 fields"),
+    "extra field (particles)": (lambda L: _set(L, _particle_row(L, 1),
+                                               L[_particle_row(L, 1)] + " 0"),
+                                "p1", "expected 14 fields"),
+    "int overflow": (lambda L: _replace_field(L, _contact_row(L, 5), 8,
+                                              "99999999999999999999"), "c5", "bad values"),
+    "role with a suffix": (lambda L: _replace_field(L, _contact_row(L, 4), 6, "passive1"),
+                           "c4", "unknown role 'passive1'"),
+    "inf": (lambda L: _replace_field(L, _particle_row(L, 2), 3, "1e400"), "p2",
+            "not a finite number: '1e400'"),
 }
 
 
@@ -308,6 +322,36 @@ def test_blank_lines_tolerated(tmp_path):
     p = tmp_path / "b.dump"
     p.write_text("\n".join(lines) + "\n\n")
     assert D.read_dump(p).n_contacts == 8
+
+
+def _arrays_identical(a, b):
+    assert list(a) == list(b)
+    for k in a:
+        assert a[k].dtype == b[k].dtype and np.array_equal(a[k], b[k]), k
+
+
+def test_one_pass_parse_equals_row_by_row(monkeypatch):
+    """The sections' one-pass parse (numpy's reader) gives the arrays of the row-by-row
+    parse, bit for bit; blank lines inside a section send it to the row-by-row path, which
+    reads the same rows."""
+    from pybsem import dump_format
+
+    text = D.format_dump_text(small_packing())
+    fast = dump_format.parse_fields(text)
+    L = text.splitlines()
+    L.insert(_contact_row(L, 3), "   ")
+    L.insert(_particle_row(L, 1), "")
+    blank = dump_format.parse_fields("\n".join(L) + "\n")
+    monkeypatch.setattr(dump_format, "_fast_table", lambda *args: None)
+    slow = dump_format.parse_fields(text)
+    for other in (blank, slow):
+        _arrays_identical(fast["particles"], other["particles"])
+        _arrays_identical({k: v for k, v in fast["contacts"].items() if k != "role"},
+                          {k: v for k, v in other["contacts"].items() if k != "role"})
+        assert fast["contacts"]["role"].tolist() == other["contacts"]["role"].tolist()
+    d = D.parse_dump_text(text)
+    assert d.contacts["role"].dtype == np.dtype("<U7")
+    assert d.contacts["role"].tolist() == small_packing().contacts["role"].tolist()
 
 
 def test_not_utf8(tmp_path):
