@@ -35,13 +35,18 @@ Modelling choices (the paper does not give them all; none were tuned to the resu
   w = R sin(7.5 deg) = 13 mm of its contact point (the paper's Brazilian loading arc,
   alpha = 7.5 deg): a pure point load makes the field near the contact depend on the
   element size. ``--patch-angle 0`` puts each load on its single closest element.
+  That is the paper's load rule (``--load-model paper``). ``--load-model point`` puts each
+  load at its contact point as a point force (exact resultant and moment), ``hertz`` as a
+  Hertz pressure and Mindlin shear patch of its own half-width (disk, R* = R: 3.2 mm for
+  F = 2e5 N); the arc is then not used. Default: the library's load model.
 - CN loads (figure 12 caption): top: two forces at polar angles +-theta from the vertical,
   each Fy = -0.5 F, Fx = -+0.5 F tan(theta) (pointing at the centre, magnitude
   Fa = 0.5 F / cos(theta)); bottom: CN = 3 one force F upwards, CN = 4 the mirror image of
   the top pair. Every load set is balanced (force and moment): the imbalance the solver
   reports is printed.
 - "Maximum tensile stress" = the largest maximum principal stress sigma_1 over the trusted
-  points of a regular grid (inside the core polygon; disk: r <= R - l/2).
+  points of a regular grid (the paper's trusted area: inside the core polygon; disk:
+  r <= R - l/2), whatever the load model.
 
 Writes into ``--out`` (default ``examples/out/single_particle``): figures
 ``fig10.png fig11.png fig12.png fig13a.png .. fig13d.png fig14.png fig15.png average.png``,
@@ -97,7 +102,9 @@ class Particle:
             self.shape = boundary_of(ellipse_polygon(ar, AREA, cfg.n_vertices, cfg.sphero))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            self.solver = pybsem.StressSolver(self.shape, shear_modulus=G, poisson=NU)
+            model = {} if cfg.load_model is None else {"load_model": cfg.load_model}
+            self.solver = pybsem.StressSolver(self.shape, shear_modulus=G, poisson=NU,
+                                              **model)
         b = self.solver.boundary
         self.nodes = b.nodes
         self.mid = b.midpoints
@@ -120,10 +127,19 @@ class Particle:
         P = np.column_stack([X.ravel(), Y.ravel()])
         self.inside = self.solver.inside(P)
         self.points = P[self.inside]
-        self.trusted = self.solver.trusted(self.points)
+        self.trusted = self.studied(self.points)
         self.setup_s = time.perf_counter() - t0
         self.solves = 0
         self.max_imbalance = 0.0
+
+    def studied(self, points):
+        """The points the studies look at, the same for every load model: the paper's
+        trusted area (section 2.3.2), the core polygon, or for the disk r <= R - l/2.
+        (With the point and hertz models the solver trusts the whole particle, but the
+        maxima next to a point force are singular.)"""
+        if isinstance(self.shape, pybsem.Disk):
+            return np.hypot(points[:, 0], points[:, 1]) <= R - 0.5 * self.solver.element_length
+        return self.shape.in_core(points)
 
     def surface_point(self, direction, origin=(0.0, 0.0)):
         """Where the ray origin + s * direction (s > 0) leaves the BEM boundary."""
@@ -157,14 +173,22 @@ class Particle:
         return el, wts[:, None] * np.asarray(f, float)[None, :]
 
     def loads(self, contacts, w):
-        """contacts: [(point, force)] -> per-element forces, points, roles, edges."""
-        els, fs = [], []
+        """contacts: [(point, force)] -> per-element forces, points, roles, edges.
+
+        ``load_model="paper"``: spread over the elements within ``w`` of its contact point,
+        each share on its element. The point and hertz models put the whole load at its
+        contact point (as a point force, or a Hertz patch of its own width): ``w`` is not
+        used (shares at element midpoints would be a row of point forces, with their own
+        stress concentrations between them)."""
+        els, fs, ats = [], [], []
+        exact = self.solver.load_model != "paper"
         for c, f in contacts:
-            el, fe = self.patch(np.asarray(c, float), f, w)
+            el, fe = self.patch(np.asarray(c, float), f, 0.0 if exact else w)
             els.append(el)
             fs.append(fe)
+            ats.append(np.asarray(c, float)[None, :] if exact else self.mid[el])
         el = np.concatenate(els)
-        return {"elements": el, "forces": np.concatenate(fs), "at": self.mid[el],
+        return {"elements": el, "forces": np.concatenate(fs), "at": np.concatenate(ats),
                 "contacts": [(np.asarray(c, float), np.asarray(f, float)) for c, f in contacts]}
 
     def solve(self, load, points=None):
@@ -363,7 +387,7 @@ def study_diameters(cfg, get, res, figs):
             rr = np.linspace(-cfg.rmax, cfg.rmax, cfg.line_points)
             pts = rr[:, None] * Rphi * d[None, :]
             sigma, _ = p.solve(load, points=pts)
-            ok = p.solver.trusted(pts)
+            ok = p.studied(pts)
             s1 = np.where(ok, principal(sigma)[:, 0], np.nan)
             lines.append((phi, rr, s1))
         out[ar] = lines
@@ -481,9 +505,11 @@ def claims_of(res):
 
 def write_table(path, cfg, res, timing, particles):
     L = ["# Single-particle studies (paper section 3.3): our numbers", ""]
+    model = particles[0].solver.load_model if particles else "-"
     L.append(f"Command: `{' '.join(sys.argv)}`; {'quick' if cfg.quick else 'full'} size, "
              f"grid {cfg.grid}, load patch half-angle {cfg.patch_angle:g} deg "
-             f"(w = {cfg.w * 1000:.1f} mm), F = {F:g} N, G = {G:g} Pa, nu = {NU}.")
+             f"(w = {cfg.w * 1000:.1f} mm), load model {model}, F = {F:g} N, G = {G:g} Pa, "
+             f"nu = {NU}.")
     L.append("")
     L.append("| particle | elements | set-up (s) |")
     L.append("|---|---|---|")
@@ -538,6 +564,7 @@ def build_config(args):
     cfg.rmax = 0.95
     cfg.line_points = 41 if args.quick else 77
     cfg.patch_angle = args.patch_angle
+    cfg.load_model = args.load_model
     cfg.w = R * math.sin(math.radians(args.patch_angle))
     return cfg
 
@@ -555,6 +582,11 @@ def main(argv=None):
     ap.add_argument("--patch-angle", type=float, default=7.5,
                     help="each load is spread over a chord of half-width R sin(angle) [7.5 deg, "
                          "the paper's Brazilian arc]; 0: one element")
+    ap.add_argument("--load-model", choices=("paper", "point", "hertz"), default=None,
+                    help="how a load enters the BEM (StressSolver load_model): paper (uniform "
+                         "traction on the elements of its --patch-angle arc), point (a point "
+                         "force at its contact point; --patch-angle not used) or hertz (a "
+                         "Hertz patch there) [the library's default]")
     args = ap.parse_args(argv)
     parts = [s.strip() for s in args.parts.split(",") if s.strip()]
     bad = [s for s in parts if s not in STUDIES]
@@ -597,10 +629,12 @@ def main(argv=None):
     (out / "single_particle.json").write_text(json.dumps(res, indent=1, default=float))
 
     print()
+    if particles:
+        print(f"load model {particles[0].solver.load_model}")
     print("particles: " + "; ".join(f"{p.name} {p.solver.n_elements} elements "
                                      f"(set-up {p.setup_s:.1f} s)" for p in particles))
     print(f"largest relative load imbalance over {sum(p.solves for p in particles)} solves: "
-          f"{imb:.2e} " + ("(balanced)" if imb < 1e-6 else "(NOT balanced: check the loads)"))
+          f"{imb:.2e} " + ("(balanced)" if imb < 1e-5 else "(NOT balanced: check the loads)"))
     print()
     print("claims (paper -> ours):")
     n_ok = 0

@@ -5,6 +5,7 @@ stress in the uniaxial test.
     python examples/uniaxial_circularity.py                 # 4 shapes, 24 particles each
     python examples/uniaxial_circularity.py --seeds 12345,1,2
     python examples/uniaxial_circularity.py --quick         # disk + octagon, 12 particles
+    python examples/uniaxial_circularity.py --load-model hertz --element-length 5e-4
     LMP="mpiexec -n 2 lmp" python examples/uniaxial_circularity.py
 
 For each shape (disk, dodecagon, decagon, octagon: equal area 4 pi cm^2, sphero-radius
@@ -14,7 +15,8 @@ For each shape (disk, dodecagon, decagon, octagon: equal area 4 pi cm^2, sphero-
    ``lmp -in inputs/uniaxial.in -var shape S -var seed K -var nx NX -var out DIR``
    (``docs/uniaxial.md``), which writes the contact dump ``DIR/uniaxial_S.dump``;
 2. runs the BEM on every particle: ``python -m pybsem.stress DUMP -o S.h5 --plot``
-   (``docs/stress-command.md``; ``--plot`` only for the first seed), whose figures are the
+   (``docs/stress-command.md``; ``--plot`` only for the first seed; with this script's
+   ``--load-model`` and ``--element-length`` passed on), whose figures are the
    paper's figures 16-18 (collected here into ``fig16.png``, ``fig17.png``, ``fig18.png``);
 3. reads the maximum principal stress sigma_1 of every particle on its trusted points and
    computes, over the whole packing,
@@ -27,7 +29,10 @@ For each shape (disk, dodecagon, decagon, octagon: equal area 4 pi cm^2, sphero-
      AVM_p = the mean over the particles of the standard deviation of sigma_1 inside each
      particle, is printed too. The trusted area of a polygon is its core (1 mm deep); a
      disk's reaches R - l/2 (0.2 mm from its surface, near the contacts): PV and AVM are
-     also given on points at least 1 mm deep in every shape ("equal depth");
+     also given on points at least 1 mm deep in every shape ("equal depth"), and PV on
+     the regular grid points alone (PV_grid: the stress command adds points of its own,
+     e.g. a disk's rim at R - l/2, which move with the element length l); PC, the peak
+     compression (the largest -sigma_2), is stored with them;
 
 4. plots PV and AVM against the circularity CR = 4 pi A / B^2 (``fig19.png``), writes the
    table ``uniaxial_circularity.md`` and the numbers ``uniaxial_circularity.json``, and
@@ -62,6 +67,7 @@ REPO = HERE.parent
 sys.path.insert(0, str(REPO))  # run from a checkout without installing
 
 SHAPES = ("disk", "dodecagon", "decagon", "octagon")
+LOAD_MODELS = ("paper", "point", "hertz")
 DEPTH = 1e-3   # m: the polygons' sphero-radius, the depth of their trusted core
 MPA = 1e-6
 
@@ -106,10 +112,23 @@ def run_dem(shape, seed, nx, d, maxsteps=None):
             "reaction_N": float(m.group(5)) if m else None}
 
 
-def run_bem(dump, h5, grid, plot):
+def bem_options(load_model, element_length, disk_elements):
+    """The stress command's BEM options of this run (None: the command's default)."""
+    opts = []
+    if load_model is not None:
+        opts += ["--load-model", load_model]
+    if element_length is not None:
+        opts += ["--element-length", repr(element_length)]
+    if disk_elements is not None:
+        opts += ["--disk-elements", str(disk_elements)]
+    return opts
+
+
+def run_bem(dump, h5, grid, plot, options=()):
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    cmd = [sys.executable, "-m", "pybsem.stress", str(dump), "-o", str(h5), "--grid", str(grid)]
+    cmd = [sys.executable, "-m", "pybsem.stress", str(dump), "-o", str(h5), "--grid", str(grid),
+           *options]
     if plot:
         cmd.append("--plot")
     t0 = time.perf_counter()
@@ -129,16 +148,19 @@ def run_bem(dump, h5, grid, plot):
 
 def analyse(h5path, dump_path, grid):
     """PV, AVM and friends from one results file (any layout: pybsem.results)."""
+    from pybsem.bem import boundary_of
     from pybsem.dump import read_dump
     from pybsem.results import read_results
 
     dump = read_dump(dump_path)
     s1_grid, s1_all, stds, imbal = [], [], [], []
     d_grid, d_all = [], []
-    comp_major = 0
+    comp_major = comp_major_deep = 0
+    cores = {}
     loaded = 0
     n = 0
     pv = (-np.inf, None, None)
+    pc = -np.inf
     for (_, pid), g in read_results(h5path, dump=0).items():
         ok = np.asarray(g["trusted"], bool)
         pts = np.asarray(g["points"], float)
@@ -152,22 +174,26 @@ def analyse(h5path, dump_path, grid):
              (np.abs(pts[:, 1:2] - lin[None]).min(1) < tol)
         s1_grid.append(s1[ok & on])
         s1_all.append(s1[ok])
+        pc = max(pc, float(-np.asarray(g["principal"], float)[ok, 1].min()))
         k = int(np.argmax(np.where(ok, s1, -np.inf)))
         if s1[k] > pv[0]:
             pv = (float(s1[k]), pid, pts[k])
         stds.append(float(s1[ok & on].std()))
         # equal depth: points at least DEPTH inside the particle's surface (a polygon's
-        # trusted core is exactly that; a disk's trusted area reaches R - l/2)
+        # core, the paper's trusted area; a disk's trusted area reaches R - l/2, and with
+        # the point and hertz load models every point of a particle is trusted)
         deep = ok & (np.hypot(pts[:, 0], pts[:, 1]) <= sh.sphero_radius - DEPTH
-                     if sh.is_disk else ok)
+                     if sh.is_disk else cores.setdefault(sh.name, boundary_of(sh)).in_core(pts))
         d_grid.append(s1[deep & on])
         d_all.append(s1[deep])
         imbal.append(float(g["imbalance_relative"]))
         mags = np.abs(sig[ok]).max(axis=0)
+        mags_deep = np.abs(sig[deep]).max(axis=0)
         n += 1
         if g["ncontacts"] > 0 and mags.max() > 0:
             loaded += 1
             comp_major += int(mags[1] >= mags[0] and mags[1] >= mags[2])
+            comp_major_deep += int(mags_deep[1] >= mags_deep[0] and mags_deep[1] >= mags_deep[2])
     allg = np.concatenate(s1_grid)
     alls = np.concatenate(s1_all)
     lc = dump.local_frame(pv[1])
@@ -176,21 +202,26 @@ def analyse(h5path, dump_path, grid):
     da = np.concatenate(d_all)
     return {"particles": n, "loaded_particles": loaded,
             "PV_MPa": float(alls.max()) * MPA,
+            "PC_MPa": pc * MPA,
             "PV_particle": pv[1], "PV_from_contact_mm": 1e3 * pv_dist,
             "AVM_MPa": float(np.mean(np.abs(allg - allg.mean()))) * MPA,
             "AVM_p_MPa": float(np.mean(stds)) * MPA,
             "PV_depth_MPa": float(da.max()) * MPA,
+            "PV_grid_MPa": float(allg.max()) * MPA,
             "AVM_depth_MPa": float(np.mean(np.abs(dg - dg.mean()))) * MPA,
             "mean_sigma1_MPa": float(allg.mean()) * MPA,
             "std_sigma1_MPa": float(allg.std()) * MPA,
             "syy_largest_fraction": comp_major / loaded if loaded else float("nan"),
+            "syy_largest_fraction_depth": comp_major_deep / loaded if loaded else float("nan"),
             "max_imbalance_relative": float(max(imbal)) if imbal else float("nan"),
             "trusted_grid_points": int(allg.size)}
 
 
-def library_timing(h5path, dump_path):
+def library_timing(h5path, dump_path, load_model=None, element_length=None,
+                   disk_elements=None):
     """Re-run the BEM of one dump in-process (public API): set-up and per-particle time,
-    and the largest difference from the stress command's sigma."""
+    the largest difference from the stress command's sigma, and the load model used
+    (``load_model`` None: the library's default)."""
     import warnings
 
     import pybsem
@@ -205,8 +236,11 @@ def library_timing(h5path, dump_path):
     ref = {pid: np.asarray(g["sigma"], float) for (_, pid), g in res.items()}
     pts = np.asarray(res[(0, ids[0])]["points"], float)
     t0 = time.perf_counter()
-    shape = boundary_of(dump.shape_of(ids[0]), disk_elements=300)
-    solver = pybsem.StressSolver(shape, shear_modulus=2e9, poisson=0.2, warn_imbalance=None)
+    shape = boundary_of(dump.shape_of(ids[0]),
+                        disk_elements=300 if disk_elements is None else disk_elements)
+    model = {} if load_model is None else {"load_model": load_model}
+    solver = pybsem.StressSolver(shape, shear_modulus=2e9, poisson=0.2, warn_imbalance=None,
+                                 element_length=element_length, **model)
     solver.operator(pts)
     setup = time.perf_counter() - t0
     diff = 0.0
@@ -225,7 +259,8 @@ def library_timing(h5path, dump_path):
         diff = max(diff, float(np.abs(sig - ref[i]).max()) / scale)
     per = (time.perf_counter() - t0) / max(n, 1)
     return {"setup_s": setup, "per_particle_ms": 1e3 * per, "max_rel_diff": diff,
-            "particles_timed": n}
+            "particles_timed": n, "load_model": solver.load_model,
+            "element_length_m": solver.element_length}
 
 
 def circularities():
@@ -265,10 +300,23 @@ def montage(path, rows, title):
     return True
 
 
-def run_all(shapes, seeds, nx, grid, out, cr, field_figures):
+def disk_elements_for(element_length):
+    """Elements on the disk's inscribed polygon for a target element length (None: the
+    stress command's default, 300)."""
+    if element_length is None:
+        return None
+    from pybsem.shapes import read_shape_file
+    disk = [s for s in read_shape_file(REPO / "inputs" / "shapes.txt") if s.name == "disk"][0]
+    return int(np.ceil(2 * np.pi * disk.sphero_radius / element_length))
+
+
+def run_all(shapes, seeds, nx, grid, out, cr, field_figures, load_model=None,
+            element_length=None):
     """DEM, stress command and analysis of every shape and seed: one dict per run."""
     runs = []
+    nd = disk_elements_for(element_length)
     for shape in shapes:
+        opts = bem_options(load_model, element_length, nd if shape == "disk" else None)
         for k, seed in enumerate(seeds):
             d = out / "runs" / f"{shape}_seed{seed}"
             dem = run_dem(shape, seed, nx, d)
@@ -277,9 +325,10 @@ def run_all(shapes, seeds, nx, grid, out, cr, field_figures):
                   flush=True)
             h5 = d / f"{shape}.h5"
             plot = (k == 0) and field_figures
-            bem = run_bem(dem["dump"], h5, grid, plot)
+            bem = run_bem(dem["dump"], h5, grid, plot, opts)
             ana = analyse(h5, dem["dump"], grid)
-            lib = library_timing(h5, dem["dump"]) if k == 0 else None
+            lib = (library_timing(h5, dem["dump"], load_model, element_length,
+                                  nd if shape == "disk" else None) if k == 0 else None)
             print(f"[{shape} seed {seed}] BEM: set-up {bem['operators_s']:.1f} s, "
                   f"{ana['particles']} particles, PV {ana['PV_MPa']:.3f} MPa "
                   f"({ana['PV_from_contact_mm']:.1f} mm from a contact point), "
@@ -296,8 +345,10 @@ def per_shape(shapes, runs, cr):
         rs = [r for r in runs if r["shape"] == shape]
         row = {"shape": shape, "CR": cr[shape], "seeds": len(rs)}
         for key in ("PV_MPa", "AVM_MPa", "AVM_p_MPa", "PV_depth_MPa", "AVM_depth_MPa",
+                    "PV_grid_MPa", "PC_MPa",
                     "PV_from_contact_mm",
-                    "std_sigma1_MPa", "syy_largest_fraction", "max_imbalance_relative"):
+                    "std_sigma1_MPa", "syy_largest_fraction", "syy_largest_fraction_depth",
+                    "max_imbalance_relative"):
             row[key] = float(np.mean([r[key] for r in rs]))
         row["particles"] = rs[0]["particles"]
         row["dem_wall_s"] = float(np.mean([r["dem"]["wall_s"] for r in rs]))
@@ -307,6 +358,8 @@ def per_shape(shapes, runs, cr):
         row["bem_per_particle_ms"] = rs[0]["lib"]["per_particle_ms"]
         row["lib_setup_s"] = rs[0]["lib"]["setup_s"]
         row["lib_max_rel_diff"] = rs[0]["lib"]["max_rel_diff"]
+        row["load_model"] = rs[0]["lib"]["load_model"]
+        row["element_length_mm"] = 1e3 * rs[0]["lib"]["element_length_m"]
         row["bem_wall_s"] = float(np.mean([r["bem"]["wall_s"] for r in rs]))
         per.append(row)
     per.sort(key=lambda r: -r["CR"])
@@ -350,6 +403,10 @@ def claims_of(per):
     claims.append({"claim": "sigma_yy has the largest magnitude in the particles (fig. 17)",
                    "ours": "fraction of loaded particles where max|sigma_yy| >= max|sigma_xx|, "
                            "max|tau_xy|: " + ", ".join(f"{r['shape']} {x:.2f}" for r, x in zip(per, frac)),
+                   "agree": "yes" if min(frac) >= 0.75 else ("partly" if min(frac) >= 0.5 else "no")})
+    frac = [r["syy_largest_fraction_depth"] for r in per]
+    claims.append({"claim": "the same, points >= 1 mm deep in every shape",
+                   "ours": ", ".join(f"{r['shape']} {x:.2f}" for r, x in zip(per, frac)),
                    "agree": "yes" if min(frac) >= 0.75 else ("partly" if min(frac) >= 0.5 else "no")})
     return claims
 
@@ -401,7 +458,8 @@ def write_outputs(out, per, runs, claims, figs, total, nx, grid, seeds):
          f"Command: `{' '.join(sys.argv)}`; nx {nx} ({3 * nx} particles), seeds "
          f"{','.join(map(str, seeds))}, stress grid {grid}, LAMMPS `{' '.join(lmp_command())}`"
          + (f" with plugin {os.environ['BSEM_PLUGIN']}" if os.environ.get("BSEM_PLUGIN") else "")
-         + ".", "",
+         + f". Load model {per[0]['load_model']}; longest element "
+         + ", ".join(f"{r['shape']} {r['element_length_mm']:.3g} mm" for r in per) + ".", "",
          "PV = largest sigma_1 over the trusted points of all particles; AVM = mean |sigma_1 - "
          "mean sigma_1| over their trusted grid points; AVM_p = mean over particles of the std "
          "of sigma_1 in the particle (our readings: the paper does not define them); "
@@ -446,6 +504,8 @@ def write_outputs(out, per, runs, claims, figs, total, nx, grid, seeds):
 def print_summary(out, per, claims, figs, total):
     """Times, numbers and claims on stdout."""
     print()
+    print(f"load model {per[0]['load_model']}, longest element "
+          + ", ".join(f"{r['shape']} {r['element_length_mm']:.3g} mm" for r in per))
     print("time per stage:")
     for r in per:
         print(f"  {r['shape']:10s} DEM {r['dem_steps']:.0f} steps {r['dem_wall_s']:.1f} s | BEM set-up "
@@ -480,8 +540,18 @@ def main(argv=None):
                     help="output directory [examples/out/uniaxial_circularity]")
     ap.add_argument("--no-field-figures", action="store_true",
                     help="skip the packing stress fields (figures 16-18)")
+    ap.add_argument("--load-model", choices=LOAD_MODELS, default=None,
+                    help="how the contact forces enter the BEM (StressSolver load_model, the "
+                         "stress command's --load-model): paper (the paper's element rule), "
+                         "point or hertz [the library's default]")
+    ap.add_argument("--element-length", type=float, default=None, metavar="L",
+                    help="BEM element length, m (polygons: --element-length of the stress "
+                         "command; the disk: ceil(2 pi R / L) elements) [the sphero-radius, "
+                         "1 mm; the disk 300 elements]")
     ap.add_argument("--quick", action="store_true", help="reduced size (smoke test)")
     args = ap.parse_args(argv)
+    if args.element_length is not None and not args.element_length > 0:
+        ap.error(f"--element-length must be > 0, got {args.element_length}")
     shapes = (args.shapes or ("disk,octagon" if args.quick else ",".join(SHAPES))).split(",")
     shapes = [s.strip() for s in shapes if s.strip()]
     bad = [s for s in shapes if s not in SHAPES]
@@ -499,7 +569,8 @@ def main(argv=None):
     for s in shapes:
         print(f"  {s:10s} CR = {cr[s]:.4f}")
 
-    runs = run_all(shapes, seeds, nx, grid, out, cr, not args.no_field_figures)
+    runs = run_all(shapes, seeds, nx, grid, out, cr, not args.no_field_figures,
+                   args.load_model, args.element_length)
     per = per_shape(shapes, runs, cr)
     claims = claims_of(per)
     figs = draw_figures(out, shapes, seeds, runs, per, cr, not args.no_field_figures)

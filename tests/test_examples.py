@@ -88,6 +88,20 @@ def test_single_particle_one_part(tmp_path):
     assert "cn: circle: CN = 4" in stdout
 
 
+def test_single_particle_point_loads(tmp_path):
+    """--load-model point: the circle under two diametral point forces has the closed-form
+    tension 2F/(pi d) all along the loaded diameter (Hertz 1883, Flamant), so its maximum
+    tensile stress is that number; the paper's 7.5 deg arcs give less (Hondros)."""
+    out = tmp_path / "point"
+    stdout = run_example([EXAMPLES / "single_particle.py", "--quick", "--grid", "21",
+                          "--parts", "ar", "--load-model", "point", "--out", out], tmp_path)
+    assert "load model point" in stdout
+    rows = json.loads((out / "single_particle.json").read_text())["ar"]["rows"]
+    disk = [r for r in rows if r["AR"] == 1.0][0]
+    F, d = 2e5, 0.2
+    assert abs(disk["max_tension_MPa"] - 2 * F / (math.pi * d) * 1e-6) < 2e-3 * 0.6366
+
+
 def test_uniaxial_circularity_quick(tmp_path, lmp):
     out = tmp_path / "granular"
     env = dict(lmp.env)
@@ -111,4 +125,49 @@ def test_uniaxial_circularity_quick(tmp_path, lmp):
         assert r["dem"]["steps"] is not None and r["dem"]["quasistatic"] in (0, 1)
         # the library's float64 stress against the stored one (a results file may store
         # float32 fields: their rounding, ~6e-8, is the bound)
+        assert r["lib"]["max_rel_diff"] < 1e-6
+
+
+def hertz_p0_bound(dump_path, shear_modulus=2e9, poisson=0.2):
+    """The largest Hertz peak pressure of a dump's contacts, Pa: p0 = 2P/(pi b) with
+    b = sqrt(4 P R*/(pi E*)), i.e. p0 = sqrt(P E*/(pi R*)); P the contact force per unit
+    thickness (its magnitude: an upper bound of the normal part), R* the shape's
+    sphero-radius (the disk's radius: the stress command's default), plane strain
+    1/E* = 2 (1 - nu^2)/E of two like bodies."""
+    import numpy as np
+
+    from pybsem.dump import read_dump
+
+    E = 2 * shear_modulus * (1 + poisson)
+    E_star = E / (2 * (1 - poisson ** 2))
+    dump = read_dump(dump_path)
+    thick = float(dump.material["thickness"])
+    p0 = 0.0
+    for pid in dump.particles["id"]:
+        lc = dump.local_frame(pid)
+        if len(lc):
+            P = np.hypot(*lc.forces.T) / thick
+            p0 = max(p0, float(np.sqrt(P * E_star / (math.pi * lc.shape.sphero_radius)).max()))
+    return p0
+
+
+def test_uniaxial_circularity_hertz(tmp_path, lmp):
+    """--load-model hertz: PV finite and positive, and the peak compression of the trusted
+    points (a Hertz patch's largest compressive stress is its surface pressure p0) at most
+    1.05 times the largest p0 of the packing's contacts."""
+    out = tmp_path / "hertz"
+    env = dict(lmp.env)
+    env["LMP"] = lmp.binary
+    env["BSEM_PLUGIN"] = lmp.plugin
+    stdout = run_example([EXAMPLES / "uniaxial_circularity.py", "--quick", "--shapes",
+                          "disk,octagon", "--nx", "4", "--grid", "13", "--no-field-figures",
+                          "--load-model", "hertz", "--out", out], tmp_path, env=env)
+    assert "load model hertz" in stdout
+    data = json.loads((out / "uniaxial_circularity.json").read_text())
+    for r in data["per_shape"]:
+        assert r["load_model"] == "hertz"
+    for r in data["runs"]:
+        p0 = hertz_p0_bound(r["dem"]["dump"])
+        assert 0 < r["PV_MPa"] < math.inf, r["shape"]
+        assert 0 < r["PC_MPa"] <= 1.05 * p0 * 1e-6, (r["shape"], r["PC_MPa"], p0)
         assert r["lib"]["max_rel_diff"] < 1e-6
