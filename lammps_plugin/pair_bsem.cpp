@@ -34,7 +34,8 @@ constexpr double DEFAULT_DT_SAFETY = 0.2;
 
 PairBsem::PairBsem(LAMMPS *lmp) :
     Pair(lmp), safety(DEFAULT_DT_SAFETY), fshape(nullptr), history(nullptr), n_extreme(0),
-    worst_ratio(0.0), records_at(-1), records_hash(0)
+    worst_ratio(0.0), records_at(-1), records_hash(0), finish_build(-1), finish_list(nullptr),
+    finish_nlocal(-1)
 {
   single_enable = 0;
   restartinfo = 1;
@@ -274,6 +275,37 @@ void PairBsem::build_vertex_cache()
   }
 }
 
+/* For every local atom the last row ii of the neighbour list that names it (as i or as a
+   local j); with LAMMPS' half newton-off lists (j > i, ilist ascending) that is its own row.
+   Counting sort into finish_atoms/foff. O(list) once per list build. */
+void PairBsem::build_finish_order()
+{
+  const int nlocal = atom->nlocal;
+  const int inum = list->inum;
+  if (finish_build == neighbor->ncalls && finish_list == list && finish_nlocal == nlocal &&
+      (int) foff.size() == inum + 2)
+    return;
+  finish_build = neighbor->ncalls;
+  finish_list = list;
+  finish_nlocal = nlocal;
+  last_row.assign(nlocal, inum);
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = list->ilist[ii];
+    if (i < nlocal) last_row[i] = ii;
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      if (j < nlocal) last_row[j] = ii;    // ii increases: the last assignment is the largest
+    }
+  }
+  foff.assign(inum + 2, 0);
+  for (int i = 0; i < nlocal; i++) foff[last_row[i] + 1]++;
+  for (int r = 0; r <= inum; r++) foff[r + 1] += foff[r];
+  finish_atoms.resize(nlocal);
+  std::vector<int> fill(foff.begin(), foff.end() - 1);
+  for (int i = 0; i < nlocal; i++) finish_atoms[fill[last_row[i]]++] = i;
+}
+
 void PairBsem::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
@@ -296,7 +328,10 @@ void PairBsem::compute(int eflag, int vflag)
   const int nall = nlocal + atom->nghost;
   const int *sh = fshape->shape_vector();
   const bool hist = claw.has_history();
-  if (hist) history->refresh();
+  if (hist) {
+    history->refresh();
+    build_finish_order();
+  }
   // setup evaluations read the history without advancing it (contact_history.h)
   const double dt = update->setupflag ? 0.0 : update->dt;
 
@@ -455,10 +490,13 @@ void PairBsem::compute(int eflag, int vflag)
                    err.vertex, tag[A], err.inside ? "inside" : "on", tag[B]);
       }
     }
+    // no later row names these atoms: forget their particle slots not found now
+    if (hist)
+      for (int k = foff[ii]; k < foff[ii + 1]; k++) history->end_step(finish_atoms[k], 1.0);
   }
 
   if (hist)
-    for (int i = 0; i < nlocal; i++) history->end_step(i, 1.0);
+    for (int k = foff[inum]; k < foff[inum + 1]; k++) history->end_step(finish_atoms[k], 1.0);
   if (keep) records_hash = state_hash();
 }
 
@@ -505,5 +543,7 @@ double PairBsem::memory_usage()
   bytes += (double) vxy.capacity() * sizeof(double);
   bytes += (double) voff.capacity() * sizeof(int) + (double) vrc.capacity() * sizeof(double);
   bytes += (double) records.capacity() * sizeof(ContactRecord);
+  bytes += (double) (foff.capacity() + finish_atoms.capacity() + last_row.capacity()) *
+      sizeof(int);
   return bytes;
 }

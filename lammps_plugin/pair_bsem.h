@@ -79,6 +79,16 @@ class PairBsem : public Pair, public ContactRecordSource {
   void report_extremes();
   void build_vertex_cache();
   void check_time_step();
+
+  // the pair's history compaction (end_step) of a local atom runs right after the last
+  // neighbour-list row that names it, while its slots are still in cache: the atoms
+  // finish_atoms[foff[ii] .. foff[ii+1]) after row ii, those no row names after the loop
+  // (ii = inum); rebuilt at every neighbour-list build
+  std::vector<int> foff, finish_atoms, last_row;
+  bigint finish_build;
+  const void *finish_list;
+  int finish_nlocal;
+  void build_finish_order();
 };
 
 }    // namespace LAMMPS_NS
