@@ -296,18 +296,6 @@ def write_rows(rows, path, fields):
                             for k, v in r.items()})
 
 
-def read_rows(path):
-    with open(path) as fh:
-        rows = list(csv.DictReader(fh))
-    for r in rows:
-        for k, v in r.items():
-            try:
-                r[k] = float(v)
-            except (TypeError, ValueError):
-                pass
-    return rows
-
-
 def _cached_reference(case, loads, points, band, levels, cache, log):
     """:func:`reference`, kept in ``cache`` (a folder; None: no cache) keyed on the case,
     the loads, the mesh ladder and the sample points."""

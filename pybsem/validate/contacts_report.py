@@ -8,6 +8,7 @@ against the element length) and ``validation_contacts_fem.png`` (the FEM's conve
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 
@@ -22,9 +23,20 @@ TARGET_DEEP, TARGET_MID, TARGET_RATIO, TARGET_HERTZ = 3e-3, 1e-2, 3.0, 2e-2
 LUMPED = "paper element loads"
 
 
-def _rows(out, name):
-    from .contacts import read_rows
+def read_rows(path):
+    """The rows of a study CSV, numbers as floats."""
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        for k, v in r.items():
+            try:
+                r[k] = float(v)
+            except (TypeError, ValueError):
+                pass
+    return rows
 
+
+def _rows(out, name):
     p = os.path.join(out, "figures", name)
     return read_rows(p) if os.path.exists(p) else []
 
