@@ -2,13 +2,8 @@
 
 import math
 
-import pytest
 
-pybsem = pytest.importorskip("pybsem")
-if not hasattr(pybsem, "StressSolver"):  # pragma: no cover
-    pytest.skip("pybsem.StressSolver not available", allow_module_level=True)
-
-from pybsem.validate import stability_bem as sb  # noqa: E402
+from pybsem.validate import stability_bem as sb
 
 
 def test_few_elements_outcomes():

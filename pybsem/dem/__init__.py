@@ -1,6 +1,6 @@
 """pybsem.dem: the independent reference 2D spheropolygon DEM (``docs/contact-model.md``).
 
-Written from the contract pages only (not from the C++ plugin), so that the test suite can
+Written from ``docs/contact-model.md`` only (not from the C++ plugin), so that the test suite can
 hold the LAMMPS plugin to it force by force. API and measured numbers:
 ``docs/reference-dem.md``.
 

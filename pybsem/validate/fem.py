@@ -9,14 +9,14 @@ Independent of the BEM code. Needs the optional ``fem`` extra (``scikit-fem``, `
 curved-edge mesh of the disk (boundary edge midpoints on the circle), mesh nodes at the four
 ends of the loaded arcs, at the top of the disk and at the centre.
 
-Pitfalls handled here (``/work/shared/docs/peers.md``):
+Pitfalls handled here:
 
 - ``triangle``'s area switch is written in fixed-point notation (``a0.000100`` not
   ``a1e-04``, which triangle reads as area 1 plus the ``e`` switch);
 - the ``Y`` switch keeps Steiner points off the boundary, whose points are all on the circle;
 - ``MeshTri2`` has no element finder: points are located on the straight-sided twin mesh,
   then mapped back through the curved (isoparametric) mapping;
-- SuperLU is slow beyond ~50k DOF (peers.md): ``solver="auto"`` switches to
+- SuperLU is slow beyond ~50k DOF: ``solver="auto"`` switches to
   pyamg-preconditioned CG beyond 100k DOF, where it was faster here (at 74k DOF SuperLU
   with the MMD_AT_PLUS_A ordering was still the faster of the two).
 
@@ -219,7 +219,7 @@ class ElasticFEM:
         """Stress (m, 3) at ``points``: the average over all elements containing the point.
 
         A point at a mesh node (the centre) gets the average of the P2 stresses of the
-        elements meeting there (as in peers.md); a point inside an element its value.
+        elements meeting there; a point inside an element its value.
         ``located`` (from :meth:`locate`) skips the point location.
         """
         idx, cells, X = self.locate(points) if located is None else located

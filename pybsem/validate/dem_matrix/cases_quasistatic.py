@@ -64,7 +64,7 @@ def _lmp_uniaxial(alpha, zeta, gamma, nx, maxsteps, shape, workdir, timeout=600)
 
 def case_quasistatic(variants=QS_VARIANTS, nx=4, maxsteps=100000, shape="octagon",
                      reference=True):
-    """Steps to the quasi-static criteria (contract 7 defaults, checked every 100 steps in
+    """Steps to the quasi-static criteria (`contact-model.md` 7 defaults, checked every 100 steps in
     the plugin's input, every 1000 in the reference) of 4 x 3 octagons under the bar."""
     rows = []
     kw = uniaxial_drag_keyword()

@@ -236,7 +236,7 @@ def _md_fast(r):
     verdict = ("**fix** (silent tunnelling; disks pass through each other with a warning "
                "only): a per-step displacement check (fix 1)" if silent or warned_through else
                "ok: every failure is a clear error (the per-step displacement check, the "
-               "disk-in-disk and core errors of contract 6)" if clear else "ok")
+               "disk-in-disk and core errors of `contact-model.md` 6)" if clear else "ok")
     return "\n".join(out), summ, verdict
 
 
@@ -305,7 +305,7 @@ INTRO = {
     "parallel_after": "",
     "corner": "A diamond's bottom vertex slides at a fixed height over square A's top-right "
               "corner (overlap delta0 = 0.5 mm with the face; x - H from -3 to 3 mm, 241 static "
-              "evaluations), in the plugin, the reference (contract v2) and the reference with "
+              "evaluations), in the plugin, the reference (contact model v2) and the reference with "
               "`rules=\"v1\"`.",
     "overlap": "Square B above A, offset by half a side (two vertex-edge contacts of overlap "
                "delta each, both a = 1 mm): a static evaluation at each delta/a. delta = 2a "
@@ -315,7 +315,7 @@ INTRO = {
             "(the guard allows up to 2.9e-5 s), from a gap of v dt / 2, at relative speeds v with "
             "v dt / a from 0.1 to 300. Predicted largest overlap v sqrt(m_eff / kn) (energy "
             "balance). 'tunnelled': B ends on A's far side.",
-    "quasistatic": "Steps until every particle (and the bar) meets contract 7's criteria, 4 x 3 "
+    "quasistatic": "Steps until every particle (and the bar) meets `contact-model.md` 7's criteria, 4 x 3 "
                    "octagons under the bar (-2e5 N): the plugin runs `inputs/uniaxial.in` "
                    "(`-var nx 4 -var alpha .. -var zeta .. -var gamma ..`, hex layout, checks every "
                    "100 steps), the reference `uniaxial_scene(octagon, 4, 3, seed=1)` (staggered, "
@@ -369,7 +369,7 @@ def markdown(results, figs, out="docs", plugin_missing=None):
              "asserts each case at a smaller size. Each case runs in its own process with a "
              "timeout, so a crash or a hang would be recorded as such. The plugin is driven "
              "through the `lammps` Python module (`pybsem.lammps_plugin.open_lammps`), the "
-             "quasi-static case through the wheel's `lmp` binary. Both codes follow contract v2 "
+             "quasi-static case through the wheel's `lmp` binary. Both codes follow contact model v2 "
              "(`contact-model.md`); `reference v1` is `pybsem.dem.Scene(rules=\"v1\")`.",
              "", "Run: " + machine_line(plugin_missing) + ".", "",
              "Unless a case says otherwise: kn = 6e8 N/m, frictionless (so that the energy is "
@@ -401,12 +401,12 @@ def markdown(results, figs, out="docs", plugin_missing=None):
 
 
 FIXES = """
-Status: fixes 1-5 are implemented in both codes (contract `contact-model.md` section 6,
+Status: fixes 1-5 are implemented in both codes (`contact-model.md` section 6,
 `fix_bsem_nve2d.md`, `pair_bsem.md`); the tables above are measured with them. The text
 below is the finding as it was measured before.
 
 1. **A per-step displacement check** (`lammps_plugin/fix_bsem_nve2d.cpp`, and
-   `pybsem/dem/scene.py` `Scene.step` for the reference; contract section 6). Neither code
+   `pybsem/dem/scene.py` `Scene.step` for the reference; `contact-model.md` section 6). Neither code
    notices a particle that moves too far in one step. Octagons closing at v dt = 300 a
    (30 cm per step) jump over each other without a message, and so do disks from
    v dt = 10 a. Disks have no core, so no core error: from v dt = 0.5 a they pass through
@@ -428,16 +428,16 @@ below is the finding as it was measured before.
      particles can then never cross each
      other within one step unseen.
 2. **A disk's or vertex's centre on the wrong side of a wall or of the bar**
-   (`pybsem/dem/kernels.py` and `reference_numpy.py`, wall and bar detection; contract
+   (`pybsem/dem/kernels.py` and `reference_numpy.py`, wall and bar detection; `contact-model.md`
    section 6). The plugin stops with "fix bsem/wall: the centre of particle I (x, y) is on
    the wrong side of the ylo wall at y = 0 at step N: it went through (time step too large
    or kn too small) or started there". The reference carries on: see "Silent growth" under
    the mass-ratio table (the light disk pushed through the floor, its speed multiplied
    without an error or a NaN, so far). Proposal: in both detections, treat a signed
    distance `d <= 0` from a wall or the bar as an error (in the reference, a `ContactError`
-   in the plugin's words), and state it in contract 6 next to the core error. Only the
+   in the plugin's words), and state it in `contact-model.md` 6 next to the core error. Only the
    plugin does this today.
-3. **Disk-disk overlap beyond the smaller radius** (contract 6, both codes). Between two
+3. **Disk-disk overlap beyond the smaller radius** (`contact-model.md` 6, both codes). Between two
    disks the 'vertex inside the core' error cannot fire (a disk's core is a point). When the
    centres cross, the normal flips and the disks pass through each other, warned only
    (E1/E0 in the fast-particle table). Proposal: make `delta > min(R1, R2)` between two

@@ -168,7 +168,9 @@ class PluginScene:
             return ""
 
     def warnings(self):
-        return [ln.strip() for ln in self.output().splitlines() if ln.startswith("WARNING")]
+        """LAMMPS' WARNING lines, without their source locations."""
+        return [re.sub(r"\s*\([^()]*\.cpp:\d+\)", "", ln.strip())
+                for ln in self.output().splitlines() if ln.startswith("WARNING")]
 
     def close(self):
         if getattr(self, "lmp", None) is not None:
