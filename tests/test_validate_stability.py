@@ -2,7 +2,6 @@
 
 import math
 
-
 from pybsem.validate import stability_bem as sb
 
 
