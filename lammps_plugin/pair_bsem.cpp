@@ -271,8 +271,20 @@ void PairBsem::build_vertex_cache()
   for (int i = 0; i < nall; i++) {
     const BsemShape &s = fshape->shape(sh[i]);
     vrc[i] = s.bounding_radius - s.sphero_radius;
-    if (!s.is_disk()) fshape->global_vertices(i, &vxy[2 * (size_t) voff[i]]);
   }
+  // the rotation itself waits for the atom's first pair (core_vertices): then its vertices
+  // are written and read while in cache, and atoms in no pair are not rotated
+  vdone.assign(nall, 0);
+}
+
+inline const double *PairBsem::core_vertices(int i)
+{
+  double *xy = &vxy[2 * (size_t) voff[i]];
+  if (!vdone[i]) {
+    fshape->global_vertices(i, xy);
+    vdone[i] = 1;
+  }
+  return xy;
 }
 
 /* For every local atom the last row ii of the neighbour list that names it (as i or as a
@@ -373,8 +385,8 @@ void PairBsem::compute(int eflag, int vflag)
 
       const BsemShape &shP = fshape->shape(sh[P]);
       const BsemShape &shQ = fshape->shape(sh[Q]);
-      const double *xyP = shP.is_disk() ? x[P] : &vxy[2 * (size_t) voff[P]];
-      const double *xyQ = shQ.is_disk() ? x[Q] : &vxy[2 * (size_t) voff[Q]];
+      const double *xyP = shP.is_disk() ? x[P] : core_vertices(P);
+      const double *xyQ = shQ.is_disk() ? x[Q] : core_vertices(Q);
       const double sP[2] = {x[P][0], x[P][1]}, sQ[2] = {x[Q][0], x[Q][1]};
       const double aP = shP.sphero_radius, aQ = shQ.sphero_radius;
       const double amin = std::min(aP, aQ);
@@ -542,6 +554,7 @@ double PairBsem::memory_usage()
   double bytes = Pair::memory_usage();
   bytes += (double) vxy.capacity() * sizeof(double);
   bytes += (double) voff.capacity() * sizeof(int) + (double) vrc.capacity() * sizeof(double);
+  bytes += (double) vdone.capacity();
   bytes += (double) records.capacity() * sizeof(ContactRecord);
   bytes += (double) (foff.capacity() + finish_atoms.capacity() + last_row.capacity()) *
       sizeof(int);

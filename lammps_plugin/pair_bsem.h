@@ -68,6 +68,7 @@ class PairBsem : public Pair, public ContactRecordSource {
   std::vector<double> vxy;       // interleaved x, y
   std::vector<int> voff;         // atom i's vertices start at vxy[2*voff[i]]
   std::vector<double> vrc;       // core circumradius of atom i's shape
+  std::vector<char> vdone;       // atom i's vertices are in vxy (computed on first use)
 
   bigint n_extreme;
   double worst_ratio;
@@ -78,6 +79,8 @@ class PairBsem : public Pair, public ContactRecordSource {
   // collective: warns (rank 0) with the run's count and largest delta/a, then resets
   void report_extremes();
   void build_vertex_cache();
+  // atom i's global core vertices, rotated into vxy at its first use in this evaluation
+  inline const double *core_vertices(int i);
   void check_time_step();
 
   // the pair's history compaction (end_step) of a local atom runs right after the last
