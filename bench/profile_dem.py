@@ -6,6 +6,11 @@ load-independent ratio ours/theirs: instructions per particle-step inside the ru
 (`Verlet::run`, the setup excluded with --toggle-collect), for the scene of bench/dem.py.
 
     python bench/profile_dem.py [--n 400] [--steps 200] [-o bench/results/profile.json]
+    python bench/profile_dem.py --cache-sim 25600 --styles ours --ll-size 524288
+
+The cache model simulates L1 and a last level only; `--ll-size` sets that last level's
+size in bytes (8-way, 64-byte lines), e.g. 524288 for one core's L2 share of this machine,
+to count the misses that leave it (default: the host's last-level cache).
 
 Needs valgrind and callgrind_annotate. Environment as bench/dem.py (LMP, BENCH_WORK).
 """
@@ -22,7 +27,7 @@ sys.path.insert(0, HERE)
 import dem  # noqa: E402
 
 
-def callgrind(style, n, steps, wd, cache_sim=False):
+def callgrind(style, n, steps, wd, cache_sim=False, ll_size=None):
     files, W, nx = dem.scene_files(n, None)
     base = os.path.join(wd, f"cg_{style}_{n}")
     if style == "ours":
@@ -41,7 +46,8 @@ def callgrind(style, n, steps, wd, cache_sim=False):
             k += 1
     cmd = cmd[:k] + ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
                      "--toggle-collect=*Verlet::run*"] + \
-        (["--cache-sim=yes"] if cache_sim else []) + cmd[k:] + \
+        (["--cache-sim=yes"] if cache_sim else []) + \
+        ([f"--LL={ll_size},8,64"] if cache_sim and ll_size else []) + cmd[k:] + \
         ["-in", base + ".in", "-log", base + ".log", "-screen", "none"]
     t0 = time.time()
     p = subprocess.run(cmd, cwd=wd, capture_output=True, text=True)
@@ -114,6 +120,9 @@ def main(argv=None):
     ap.add_argument("--cache-sim", nargs="*", type=int, metavar="N",
                     help="instead: cache simulation of ours at these N (data misses per "
                          "particle-step), e.g. --cache-sim 400 6400")
+    ap.add_argument("--ll-size", type=int, default=None, metavar="BYTES",
+                    help="with --cache-sim: the simulated last-level cache size (8-way, "
+                         "64-byte lines), e.g. 524288")
     ap.add_argument("-o", "--output", default=None)
     a = ap.parse_args(argv)
     wd = dem.workdir()
@@ -122,7 +131,7 @@ def main(argv=None):
         for n in a.cache_sim:
             st = max(5, int(a.steps * 400 / n))
             for style in a.styles:
-                r = callgrind(style, n, st, wd, cache_sim=True)
+                r = callgrind(style, n, st, wd, cache_sim=True, ll_size=a.ll_size)
                 res[f"{style}_{n}"] = r
                 pps = r["per_particle_step"]
                 print(f"{style} N={n} ({st} steps): " + ", ".join(

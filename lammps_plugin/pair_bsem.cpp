@@ -347,7 +347,7 @@ void PairBsem::compute(int eflag, int vflag)
   // setup evaluations read the history without advancing it (contact_history.h)
   const double dt = update->setupflag ? 0.0 : update->dt;
 
-  // global cores of every polygon (local and ghost); disks use their centre x[i]
+  // the vertex cache's offsets (cores rotated at first use); disks use their centre x[i]
   int npoly = 0;
   for (int i = 0; i < nall && npoly == 0; i++)
     if (!fshape->shape(sh[i]).is_disk()) npoly++;
