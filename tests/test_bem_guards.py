@@ -39,10 +39,10 @@ def _no_warnings(fn, *a, **kw):
 @pytest.mark.parametrize("scheme", ["constant", "quadratic"])
 def test_dense_memory_matches_the_measured_peak(scheme):
     d = pybsem.Disk(0.1, n_elements=240)
-    pybsem.StressSolver(pybsem.Disk(0.1, n_elements=16), scheme=scheme)  # numba warm
+    pybsem.StressSolver(pybsem.Disk(0.1, n_elements=16), scheme=scheme, load_model="paper")  # numba warm
     tracemalloc.start()
     try:
-        pybsem.StressSolver(d, scheme=scheme)
+        pybsem.StressSolver(d, scheme=scheme, load_model="paper")
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -68,7 +68,7 @@ def test_huge_boundary_is_refused_up_front_naming_the_numbers(monkeypatch):
     shape = _tiny_sphero_shape()
     monkeypatch.setattr(solver_mod, "available_memory", lambda: (8 * 2 ** 30, "available RAM"))
     with pytest.raises(ValueError) as exc:
-        pybsem.StressSolver(shape, scheme="constant")
+        pybsem.StressSolver(shape, scheme="constant", load_model="paper")
     msg = str(exc.value)
     assert "62996 boundary elements (constant scheme)" in msg
     assert f"~{dense_memory(62996, 'constant') / 2 ** 30:.3g} GiB" in msg   # ~370 GiB
@@ -76,7 +76,7 @@ def test_huge_boundary_is_refused_up_front_naming_the_numbers(monkeypatch):
     assert "element_length=" in msg and "max_memory=" in msg
     with pytest.raises(ValueError, match=r"62996 boundary elements \(quadratic scheme\) "
                        r"need ~1.24e\+03 GiB.* 2 GiB of the max_memory= limit"):
-        pybsem.StressSolver(shape, max_memory=2 * 2 ** 30)
+        pybsem.StressSolver(shape, max_memory=2 * 2 ** 30, load_model="paper")
 
 
 def test_available_memory_is_read():
@@ -84,21 +84,22 @@ def test_available_memory_is_read():
     assert b is None or (b > 0 and isinstance(src, str))
 
 
-def test_suggested_element_length_fits():
-    shape = _octagon(1e-3)                       # 128 elements
+@pytest.mark.parametrize("load_model", ["paper", "point"])
+def test_suggested_element_length_fits(load_model):
+    shape = _octagon(1e-3)              # 128 elements (paper), 184 with the vertex arcs
     limit = 1.5e6
     with pytest.raises(ValueError) as exc:
-        pybsem.StressSolver(shape, scheme="constant", max_memory=limit)
+        pybsem.StressSolver(shape, scheme="constant", max_memory=limit, load_model=load_model)
     h = float(str(exc.value).split("about ")[1].split(" m")[0])
     s = _no_warnings(pybsem.StressSolver, shape, scheme="constant", max_memory=limit,
-                     element_length=h)
+                     element_length=h, load_model=load_model)
     assert dense_memory(s.n_elements, "constant") <= limit
     with pytest.raises(ValueError, match="max_memory must be > 0"):
-        pybsem.StressSolver(shape, max_memory=0)
+        pybsem.StressSolver(shape, max_memory=0, load_model="paper")
 
 
 def test_point_operator_memory_guard():
-    s = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=16), max_memory=1e6)
+    s = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=16), max_memory=1e6, load_model="paper")
     pts = np.zeros((4000, 2))
     with pytest.raises(ValueError, match=r"stress operator at 4000 points x 16 elements "
                        r"needs ~0.0[0-9]+ GiB.*batches of at most ~"):
@@ -111,7 +112,7 @@ def test_point_operator_memory_guard():
 # -- 2. constant scheme near the boundary -------------------------------------------------
 
 def test_constant_scheme_warns_once_for_untrusted_points_and_they_are_wrong():
-    s = pybsem.StressSolver(_octagon(), scheme="constant")
+    s = pybsem.StressSolver(_octagon(), scheme="constant", load_model="paper")
     k = 5
     m, n, L = s.element_midpoints[k], s.element_normals[k], s.element_lengths[k]
     node = m - 0.5 * L * np.array([-n[1], n[0]])
@@ -127,7 +128,7 @@ def test_constant_scheme_warns_once_for_untrusted_points_and_they_are_wrong():
     assert err[2] > 0.05 and err[3] > 0.5 and err[4] > 5   # measured 0.075, 0.83, 8.9
     # a coarse element_length= puts core (trusted) points within one element length of
     # the boundary: warned too (octagon, one element per edge: 16 % in the core)
-    c = pybsem.StressSolver(_octagon(), scheme="constant", element_length=1.0)
+    c = pybsem.StressSolver(_octagon(), scheme="constant", element_length=1.0, load_model="paper")
     g = np.linspace(-0.01, 0.01, 5)
     grid = np.column_stack([np.repeat(g, 5), np.tile(g, 5)])
     assert c.trusted(grid).all()
@@ -136,7 +137,7 @@ def test_constant_scheme_warns_once_for_untrusted_points_and_they_are_wrong():
         e = np.abs(c.stress(grid, traction=_patch(c)) - SIGMA0).max(axis=1) / 1e6
     assert e.max() > 0.1 and e[12] < 0.03                         # 0.16; centre 0.02
     # the quadratic scheme is accurate there and does not warn
-    q = pybsem.StressSolver(_octagon())
+    q = pybsem.StressSolver(_octagon(), load_model="paper")
     sq = _no_warnings(q.stress, pts, traction=_patch(q))
     assert np.abs(sq - SIGMA0).max() / 1e6 < 1e-9
 
@@ -144,7 +145,7 @@ def test_constant_scheme_warns_once_for_untrusted_points_and_they_are_wrong():
 # -- 3. points on or outside the boundary -------------------------------------------------
 
 def test_outside_points_warn_or_raise():
-    d = pybsem.StressSolver(pybsem.Disk(0.02, n_elements=64))
+    d = pybsem.StressSolver(pybsem.Disk(0.02, n_elements=64), load_model="paper")
     pts = np.array([[0.0, 0.0], [0.005, 0.0], [0.03, 0.0], [0.02, 0.0]])
     t = np.zeros((64, 2))
     with pytest.warns(OutsideWarning, match=r"2 of 4 evaluation points are outside the BEM "
@@ -180,7 +181,7 @@ def test_passive_contact_on_a_core_vertex_splits_between_the_two_edges():
     loads = coupling.assign_contacts(b, f, np.array([[0.0023, -h / 2 - 5e-4]]), "passive")
     assert loads.elements.size == 1
     # the stability case: diagonal squeeze through two opposite vertices, mirror symmetry
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     g = np.linspace(-0.4 * h, 0.4 * h, 7)
     pts = np.column_stack([np.repeat(g, 7), np.tile(g, 7)])
     d0 = (sq[2] - sq[0]) / np.linalg.norm(sq[2] - sq[0])
@@ -195,7 +196,7 @@ def test_passive_contact_on_a_core_vertex_splits_between_the_two_edges():
 
 def test_constant_scheme_with_few_elements_warns():
     with pytest.warns(AccuracyWarning, match="scheme='constant' with 4 elements"):
-        s = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=4), scheme="constant")
+        s = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=4), scheme="constant", load_model="paper")
     sig = s.stress(np.zeros((1, 2)), traction=_patch(s))
     assert np.abs(sig - SIGMA0).max() / 1e6 > 0.2                 # measured 0.34
     _no_warnings(pybsem.StressSolver, pybsem.Disk(0.1, n_elements=8), scheme="constant")
@@ -222,7 +223,7 @@ def _contact_batch(shape, k, rng):
 
 def test_stress_many_equals_the_per_particle_loop():
     shape = _octagon()
-    s = pybsem.StressSolver(shape, warn_imbalance=None)
+    s = pybsem.StressSolver(shape, warn_imbalance=None, load_model="paper")
     rng = np.random.default_rng(3)
     k = 12
     F, AT, PID, E = _contact_batch(shape, k, rng)
@@ -266,7 +267,7 @@ def test_stress_many_equals_the_per_particle_loop():
 
 
 def test_stress_many_warns_once_for_the_imbalanced_particles():
-    d = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=64))
+    d = pybsem.StressSolver(pybsem.Disk(0.1, n_elements=64), load_model="paper")
     at = np.array([[0.0, 0.1], [0.0, -0.1]] * 3)
     F = np.array([[0, -1e5], [0, 1e5], [0, -1e5], [0, 0.0], [0, -1e5], [0, 1e5]])
     with pytest.warns(RuntimeWarning, match=r"load imbalance above 0.1 in 1 of 3 particles "

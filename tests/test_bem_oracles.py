@@ -97,7 +97,7 @@ def test_flamant_diametral_point_loads_through_the_contact_path():
     scale = 2 * F / (math.pi * radius)
     err = {}
     for n in (300, 600):
-        s = pybsem.StressSolver(pybsem.Disk(radius, n))
+        s = pybsem.StressSolver(pybsem.Disk(radius, n), load_model="paper")
         sig, info = s.stress(pts, forces=[[0.0, -F], [0.0, F]],
                              at=[[0.0, radius], [0.0, -radius]], roles="disk",
                              return_info=True)
@@ -129,7 +129,7 @@ def test_patch_test_random_convex_polygons(seed):
     shape = pybsem.Spheropolygon(v - v.mean(0), a)
     s0 = rng.normal(size=(2, 2)) * 1e6
     s0 = s0 + s0.T
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     t = s.element_normals @ s0.T
     b = s.boundary
     # interior points: random in the core, and at 1, 0.1, 1e-3 element lengths from the
@@ -149,7 +149,7 @@ def test_patch_test_random_convex_polygons(seed):
 
 def test_patch_test_constant_scheme_only_to_discretisation_error():
     v = 0.02 * np.c_[np.cos(np.arange(5) * 2 * np.pi / 5), np.sin(np.arange(5) * 2 * np.pi / 5)]
-    s = pybsem.StressSolver(pybsem.Spheropolygon(v, 1e-3), scheme="constant")
+    s = pybsem.StressSolver(pybsem.Spheropolygon(v, 1e-3), scheme="constant", load_model="paper")
     s0 = np.array([[2e6, 5e5], [5e5, -1e6]])
     sig = s.stress([[0.0, 0.0], [0.003, -0.004]], traction=s.element_normals @ s0.T)
     err = np.abs(sig - [2e6, -1e6, 5e5]).max() / 2e6

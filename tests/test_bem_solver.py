@@ -41,8 +41,8 @@ def test_rotation_covariance():
     Rm = rot(th)
     shape_r = pybsem.Spheropolygon(shape.vertices @ Rm.T, 1e-3)
     pts = np.array([[0.0, 0.0], [0.004, -0.002], [-0.006, 0.003]])
-    s1 = pybsem.StressSolver(shape).stress(pts, forces=f, at=p, roles=roles)
-    s2 = pybsem.StressSolver(shape_r).stress(pts @ Rm.T, forces=f @ Rm.T, at=p @ Rm.T,
+    s1 = pybsem.StressSolver(shape, load_model="paper").stress(pts, forces=f, at=p, roles=roles)
+    s2 = pybsem.StressSolver(shape_r, load_model="paper").stress(pts @ Rm.T, forces=f @ Rm.T, at=p @ Rm.T,
                                              roles=roles)
     assert np.abs(rotate_stress(s1, th) - s2).max() < 1e-9 * np.abs(s1).max()
 
@@ -52,22 +52,22 @@ def test_shear_modulus_exact_and_poisson_to_discretisation_error():
     f, p, roles = pentagon_contacts(shape)
     pts = np.array([[0.0, 0.0], [0.005, 0.006], [-0.01, 0.002]])
     kw = dict(forces=f, at=p, roles=roles)
-    ref = pybsem.StressSolver(shape).stress(pts, **kw)
+    ref = pybsem.StressSolver(shape, load_model="paper").stress(pts, **kw)
     scale = np.abs(ref).max()
-    g = pybsem.StressSolver(shape, shear_modulus=7e10).stress(pts, **kw)
+    g = pybsem.StressSolver(shape, shear_modulus=7e10, load_model="paper").stress(pts, **kw)
     assert np.abs(g - ref).max() < 1e-12 * scale
     # corner point loads on single elements: discretisation error ~1e-5 here
     for nu in (0.0, 0.45):
-        s = pybsem.StressSolver(shape, poisson=nu).stress(pts, **kw)
+        s = pybsem.StressSolver(shape, poisson=nu, load_model="paper").stress(pts, **kw)
         assert np.abs(s - ref).max() < 1e-4 * scale
-    ps = pybsem.StressSolver(shape, plane="stress").stress(pts, **kw)
+    ps = pybsem.StressSolver(shape, plane="stress", load_model="paper").stress(pts, **kw)
     assert np.abs(ps - ref).max() < 1e-4 * scale
     # the paper's constant elements depend on nu more (their error is larger)
-    c0 = pybsem.StressSolver(shape, scheme="constant", poisson=0.0).stress(pts, **kw)
-    c1 = pybsem.StressSolver(shape, scheme="constant", poisson=0.45).stress(pts, **kw)
+    c0 = pybsem.StressSolver(shape, scheme="constant", poisson=0.0, load_model="paper").stress(pts, **kw)
+    c1 = pybsem.StressSolver(shape, scheme="constant", poisson=0.45, load_model="paper").stress(pts, **kw)
     assert np.abs(c0 - c1).max() > 5 * np.abs(
-        pybsem.StressSolver(shape, poisson=0.45).stress(pts, **kw)
-        - pybsem.StressSolver(shape, poisson=0.0).stress(pts, **kw)).max()
+        pybsem.StressSolver(shape, poisson=0.45, load_model="paper").stress(pts, **kw)
+        - pybsem.StressSolver(shape, poisson=0.0, load_model="paper").stress(pts, **kw)).max()
 
 
 def _section_resultant(solver, y0, load, n=48):
@@ -107,7 +107,7 @@ def test_polygon_contact_path_section_equilibrium():
     load = dict(forces=np.array([F, -F, [Q, 0.0], [-Q, 0.0]]),
                 at=np.array([top, bot, left, right]),
                 roles=[("active", 0), ("passive", 2), ("passive", 1), ("passive", 3)])
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     imb = s.imbalance(**load)
     assert np.hypot(*imb.contact_force) < 1e-9 and abs(imb.contact_moment) < 1e-9
     # the elements carry the forces at their midpoints, not at the contact points: a
@@ -132,7 +132,7 @@ def test_polygon_contact_path_section_equilibrium():
 def test_contact_path_equals_traction_path():
     shape = pybsem.Spheropolygon(regular(5, rot=0.2), 1e-3)
     f, p, roles = pentagon_contacts(shape)
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     pts = np.array([[0.0, 0.001], [0.003, -0.004]])
     t = s.contact_tractions(f, p, roles)
     assert np.allclose(coupling.contact_tractions(s, f, p, roles), t)
@@ -143,7 +143,7 @@ def test_contact_path_equals_traction_path():
 
 def test_unbalanced_load_is_reported_and_its_balanced_part_solved():
     shape = pybsem.Spheropolygon(regular(8), 1e-3)
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     rng = np.random.default_rng(0)
     t = np.zeros((s.n_elements, 2))
     k = rng.choice(s.n_elements, 5, replace=False)
@@ -178,15 +178,15 @@ def test_bordered_and_lutz_agree():
     f, p, roles = pentagon_contacts(shape)
     pts = np.array([[0.0, 0.0], [0.006, 0.002]])
     for scheme in ("quadratic", "constant"):
-        a = pybsem.StressSolver(shape, scheme=scheme).stress(pts, forces=f, at=p, roles=roles)
-        b = pybsem.StressSolver(shape, scheme=scheme, regularisation="lutz").stress(
+        a = pybsem.StressSolver(shape, scheme=scheme, load_model="paper").stress(pts, forces=f, at=p, roles=roles)
+        b = pybsem.StressSolver(shape, scheme=scheme, regularisation="lutz", load_model="paper").stress(
             pts, forces=f, at=p, roles=roles)
         # equal up to how each absorbs the discrete inconsistency of the right-hand side
         assert np.abs(a - b).max() < (1e-5 if scheme == "quadratic" else 1e-4) * np.abs(a).max()
 
 
 def test_operator_cache_and_sparse_columns():
-    s = pybsem.StressSolver(pybsem.Disk(0.02, 64))
+    s = pybsem.StressSolver(pybsem.Disk(0.02, 64), load_model="paper")
     pts = np.array([[0.0, 0.0], [0.005, 0.001]])
     K1 = s.operator(pts)
     K2 = s.operator(pts.copy())
@@ -204,7 +204,7 @@ def test_operator_cache_and_sparse_columns():
 
 
 def test_points_outside_are_nan_and_trusted_masks():
-    d = pybsem.StressSolver(pybsem.Disk(0.02, 100))
+    d = pybsem.StressSolver(pybsem.Disk(0.02, 100), load_model="paper")
     l = d.element_lengths.max()
     r = np.array([0.0, 0.02 - 0.6 * l, 0.02 - 0.4 * l, 0.03])
     pts = np.c_[r, np.zeros(4)]
@@ -213,7 +213,7 @@ def test_points_outside_are_nan_and_trusted_masks():
                    roles="disk")
     assert np.all(np.isfinite(sig[:3])) and np.all(np.isnan(sig[3]))
     shape = pybsem.Spheropolygon(regular(4, rot=np.pi / 4), 1e-3)
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     h = 0.02 / math.sqrt(2)
     pts = np.array([[0.0, 0.0], [h - 1e-5, 0.0], [h + 5e-4, 0.0], [h + 2e-3, 0.0]])
     assert s.trusted(pts).tolist() == [True, True, False, False]
@@ -225,7 +225,7 @@ def test_displacement_patch():
     up to one rigid-body motion."""
     shape = pybsem.Spheropolygon(regular(5), 1e-3)
     G, nu = 2e9, 0.2
-    s = pybsem.StressSolver(shape, shear_modulus=G, poisson=nu)
+    s = pybsem.StressSolver(shape, shear_modulus=G, poisson=nu, load_model="paper")
     s0 = np.array([[2e6, 5e5], [5e5, -1e6]])
     t = s.element_normals @ s0.T
     eps = (s0 - nu * np.trace(s0) * np.eye(2)) / (2 * G)     # plane strain
@@ -262,7 +262,7 @@ def test_principal_stresses():
 
 def test_element_layout_and_paper_rule():
     shape = pybsem.Spheropolygon(regular(8, r=0.0195), 1e-3)
-    s = pybsem.StressSolver(shape)
+    s = pybsem.StressSolver(shape, load_model="paper")
     b = s.boundary
     assert s.element_midpoints.shape == (s.n_elements, 2)
     assert s.element_normals.shape == (s.n_elements, 2)
@@ -277,8 +277,8 @@ def test_element_layout_and_paper_rule():
         L = np.linalg.norm(b.edge_ends[e] - b.edge_starts[e])
         assert len(ks) == round(L / 1e-3)
     assert np.all(np.abs(s.element_lengths / 1e-3 - 1) < 0.1)
-    assert pybsem.StressSolver(pybsem.Disk(0.02)).n_elements == 300
-    assert pybsem.StressSolver(shape, element_length=2e-3).n_elements < s.n_elements // 1.8
+    assert pybsem.StressSolver(pybsem.Disk(0.02), load_model="paper").n_elements == 300
+    assert pybsem.StressSolver(shape, element_length=2e-3, load_model="paper").n_elements < s.n_elements // 1.8
 
 
 def test_errors():
@@ -290,17 +290,17 @@ def test_errors():
         pybsem.Spheropolygon(regular(5)[::-1], 1e-3)
     with pytest.raises(ValueError, match="convex"):
         pybsem.Spheropolygon([[0, 0], [0.02, 0], [0.005, 0.005], [0, 0.02]], 1e-3)
-    s = pybsem.StressSolver(pybsem.Disk(0.02, 32))
+    s = pybsem.StressSolver(pybsem.Disk(0.02, 32), load_model="paper")
     with pytest.raises(ValueError, match="exactly one"):
         s.stress([[0, 0]])
     with pytest.raises(ValueError, match="shape"):
         s.stress([[0, 0]], traction=np.zeros((31, 2)))
     with pytest.raises(ValueError, match="scheme"):
-        pybsem.StressSolver(pybsem.Disk(0.02, 32), scheme="cubic")
+        pybsem.StressSolver(pybsem.Disk(0.02, 32), scheme="cubic", load_model="paper")
     with pytest.raises(ValueError, match="plane"):
-        pybsem.StressSolver(pybsem.Disk(0.02, 32), plane="membrane")
+        pybsem.StressSolver(pybsem.Disk(0.02, 32), plane="membrane", load_model="paper")
     with pytest.raises(ValueError, match="poisson"):
-        pybsem.StressSolver(pybsem.Disk(0.02, 32), poisson=0.5)
+        pybsem.StressSolver(pybsem.Disk(0.02, 32), poisson=0.5, load_model="paper")
 
 
 def test_lazy_top_level_import():

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import pybsem
-from pybsem.breakage.criteria import (C_POLY, CRITERIA, characteristic_stress, love_weber,
+from pybsem.breakage.criteria import (BEM_LOAD_MODEL, C_POLY, CRITERIA, characteristic_stress,
+                                      love_weber,
                                       outward_normals, tensile_bound)
 from pybsem.breakage.splitter import split_shape
 from pybsem.shapes import ellipse_polygon, paper_shapes
@@ -60,7 +61,8 @@ def test_love_weber_asymmetric_contacts_by_hand():
 
 @pytest.fixture(scope="module")
 def disk_solver():
-    sol = pybsem.StressSolver(pybsem.Disk(R), thickness=T, warn_imbalance=None)
+    sol = pybsem.StressSolver(pybsem.Disk(R), thickness=T, warn_imbalance=None,
+                              load_model=BEM_LOAD_MODEL)
     g = np.stack(np.meshgrid(*(np.linspace(-R, R, 41),) * 2), -1).reshape(-1, 2)
     return sol, g[sol.trusted(g)]
 
@@ -123,10 +125,11 @@ def equilibrated_contacts(shape, rng, mu=0.5, kmax=6):
 def worst_ratio(shape, n_cases, seed, disk=False):
     if disk:
         sol = pybsem.StressSolver(pybsem.Disk(shape.sphero_radius), thickness=T,
-                                  warn_imbalance=None)
+                                  warn_imbalance=None, load_model=BEM_LOAD_MODEL)
     else:
         sol = pybsem.StressSolver(pybsem.Spheropolygon(shape.vertices, shape.sphero_radius),
-                                  thickness=T, warn_imbalance=None)
+                                  thickness=T, warn_imbalance=None,
+                                  load_model=BEM_LOAD_MODEL)
     rb = shape.bounding_radius
     g = np.stack(np.meshgrid(*(np.linspace(-rb, rb, 45),) * 2), -1).reshape(-1, 2)
     if not disk:     # the core boundary too, where the near-contact stress is largest

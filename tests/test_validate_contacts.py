@@ -157,7 +157,7 @@ def test_bem_paper_rule_against_the_fem_with_the_same_element_loads():
     case = cc.make_case("brazilian_octagon")
     pts, band, _ = cc.sample_points(case, spacing=4e-3, n_stations=16)
     deep = band == "deep"
-    solver = pybsem.StressSolver(case.shape, element_length=2e-3)
+    solver = pybsem.StressSolver(case.shape, element_length=2e-3, load_model="paper")
     outline, patches = contacts.paper_load_patches(case, solver)
     fem = ContactFEM(outline, patches, h=4e-3, grading=0.4)
     ref = fem.run(pts[deep])

@@ -128,6 +128,10 @@ class MemoryChecks:
         # memory ~ N^2: the element length that fits (10 % margin)
         n_fit = max(3, int(N * math.sqrt(limit / need) / 1.1))
         h_fit = round_up(float(b.lengths.sum()) / n_fit)
+        for _ in range(40):     # the vertex arcs' elements do not scale as 1/h: check
+            if self._make_boundary(h_fit).n_elements <= n_fit:
+                break
+            h_fit = round_up(1.15 * h_fit)
         raise ValueError(
             f"{N} boundary elements ({self.scheme} scheme) need ~{need / GIB:.3g} GiB for "
             f"the dense BEM, more than the {limit / GIB:.3g} GiB of the {src} limit; pass "

@@ -102,7 +102,7 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
         spread as a Hertz pressure and a Cattaneo-Mindlin shear. ``"paper"``: the
         paper's rule (uniform traction on the element of the contact, active contacts
         decomposed on the two edges' normals) on the dilated polygon.
-        Default: ``"paper"``.
+        Default: ``"point"``.
     mu : float, optional
         Friction coefficient of the ``hertz`` model's Mindlin shear (the paper: 0.5).
     R_star : float or None, optional
@@ -135,7 +135,7 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
     def __init__(self, shape, shear_modulus=2e9, poisson=0.2, element_length=None,
                  plane="strain", scheme="quadratic", regularisation="bordered",
                  thickness=1.0, backend="numba", warn_imbalance=0.1, cache_size=8,
-                 max_memory=None, load_model="paper", mu=0.5, R_star=None,
+                 max_memory=None, load_model="point", mu=0.5, R_star=None,
                  arc_element_length=None):
         if not isinstance(shape, (Spheropolygon, Disk)):
             raise TypeError("shape must be a pybsem.Spheropolygon or pybsem.Disk")
@@ -178,11 +178,8 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
         if max_memory is not None and not float(max_memory) > 0:
             raise ValueError(f"max_memory must be > 0 (bytes) or None, got {max_memory!r}")
         self.max_memory = None if max_memory is None else float(max_memory)
-        if load_model == "paper" or isinstance(shape, Disk):
-            self.boundary = shape.boundary(element_length)
-        else:
-            self.boundary = loads.rounded_boundary(shape, element_length,
-                                                   arc_element_length)
+        self.arc_element_length = arc_element_length
+        self.boundary = self._make_boundary(element_length)
         b = self.boundary
         self.element_length = float(b.lengths.max())
         self._check_setup_memory()
@@ -219,6 +216,13 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks):
             return self.max_memory, "max_memory="
         avail, src = available_memory()
         return avail, src
+
+    def _make_boundary(self, element_length):
+        """The BEM boundary of this solver's shape and load model at ``element_length``:
+        the dilated polygon for ``"paper"``, the true spheropolygon otherwise."""
+        if self.load_model == "paper" or isinstance(self.shape, Disk):
+            return self.shape.boundary(element_length)
+        return loads.rounded_boundary(self.shape, element_length, self.arc_element_length)
 
     def __repr__(self):
         return (f"StressSolver({self.shape!r}, n_elements={self.n_elements}, "

@@ -6,6 +6,7 @@ between two opposite point forces F, so one strength means the same under all fo
 Public API::
 
     CRITERIA = ("bem", "average", "octahedral", "max-force")
+    BEM_LOAD_MODEL = "paper"
     love_weber(forces, at, area, thickness) -> (3,) sigma_xx, sigma_yy, sigma_xy   (eq. 4)
     characteristic_stress(criterion, forces, at, area, thickness, sigma=None, points=None)
         -> Criterion(value, point, normal)
@@ -23,9 +24,14 @@ import numpy as np
 from ..frames import principal_stresses
 
 __all__ = ["CRITERIA", "Criterion", "check_criterion", "love_weber", "characteristic_stress",
-           "tensile_bound", "outward_normals", "C_POLY"]
+           "tensile_bound", "outward_normals", "C_POLY", "BEM_LOAD_MODEL"]
 
 CRITERIA = ("bem", "average", "octahedral", "max-force")
+
+#: the BEM load model of the ``bem`` criterion (breakage.md section 3): the paper's rule over
+#: the paper's trusted core, the model the screening bound (eq. 7) was measured with; with
+#: ``"point"`` the peak tension next to a frictional contact point is unbounded
+BEM_LOAD_MODEL = "paper"
 
 #: empirical factor of the polygon screening bound (breakage.md eq. 7, section 7)
 C_POLY = 8.0

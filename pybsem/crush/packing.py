@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..breakage.criteria import (characteristic_stress, check_criterion, outward_normals,
-                                 tensile_bound)
+from ..breakage.criteria import (BEM_LOAD_MODEL, characteristic_stress, check_criterion,
+                                 outward_normals, tensile_bound)
 from ..breakage.splitter import split_shape
 from ..dump import read_dump
 from ..frames import rotation
@@ -159,7 +159,8 @@ class _Criteria:
 
             body = (Disk(shape.sphero_radius) if shape.is_disk
                     else Spheropolygon(shape.vertices, shape.sphero_radius))
-            sol = StressSolver(body, thickness=self.t, warn_imbalance=None)
+            sol = StressSolver(body, thickness=self.t, warn_imbalance=None,
+                               load_model=BEM_LOAD_MODEL)
             g = np.linspace(-shape.bounding_radius, shape.bounding_radius, self.s.grid)
             pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
             got = self.solvers[index] = (sol, pts[sol.trusted(pts)])

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import lammps_input as L
-from ..breakage.criteria import characteristic_stress, check_criterion, tensile_bound
+from ..breakage.criteria import (BEM_LOAD_MODEL, characteristic_stress, check_criterion,
+                                 tensile_bound)
 from ..breakage.splitter import split_shape
 from ..dump import read_dump
 from ..lammps_plugin import open_lammps
@@ -174,7 +175,8 @@ def disk_solver(setup):
     from .. import Disk, StressSolver
 
     R = 0.5 * setup.diameter
-    sol = StressSolver(Disk(R), thickness=setup.thickness, warn_imbalance=None)
+    sol = StressSolver(Disk(R), thickness=setup.thickness, warn_imbalance=None,
+                       load_model=BEM_LOAD_MODEL)
     g = np.linspace(-R, R, setup.grid)
     pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
     return sol, pts[sol.trusted(pts)]
