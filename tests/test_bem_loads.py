@@ -14,7 +14,7 @@ import pytest
 
 import pybsem
 from pybsem.bem import halfplane as hp
-from pybsem.bem import loads
+from pybsem.bem import loads, patches
 
 R_CORE, A = 0.0195, 1e-3
 
@@ -272,6 +272,48 @@ def test_strip_remainder_carries_the_contact_force():
         tot = sum(loads.strip_element_forces(b, o[0], e[0], *s)[0] for s in strips)
         np.testing.assert_allclose(tot.sum(0), f, rtol=1e-9, atol=1e-7 * abs(f).max())
         assert np.all(tot[e[0]] == 0.0)
+
+
+def test_strip_arrays_equal_the_per_contact_strips():
+    """The vectorised strips of many contacts are hertz_strips' own numbers, in order."""
+    rng = np.random.default_rng(7)
+    P = np.r_[rng.uniform(1e3, 5e4, 40), -1e3, 0.0, 2e4, 2e4]
+    Q = np.r_[rng.uniform(-0.8, 0.8, 40) * P[:40], 0.0, 0.0, 0.0, 0.5 * 0.5 * 2e4]
+    R = rng.uniform(5e-4, 2e-3, P.size)
+    for mu in (0.5, 0.0):
+        c, w, p0, q0, point = patches.hertz_strip_arrays(P, Q, R, 2.5e9, mu)
+        ref = [(i,) + st for i in range(P.size)
+               for st in loads.hertz_strips(float(P[i]), float(Q[i]), float(R[i]), 2.5e9, mu)]
+        np.testing.assert_array_equal(np.c_[c, w, p0, q0], np.array(ref))
+        np.testing.assert_array_equal(point, P <= 0)
+    assert np.sum(np.bincount(c) == 2) == 0 and len(ref) == 42        # mu = 0: full slip
+
+
+def test_batched_strip_forces_twins_agree_and_carry_the_loads():
+    """All strips of several particles in one compiled loop (far elements with a few
+    Gauss-Chebyshev nodes) against the per-strip vectorised code: the element forces to
+    rounding (1e-13 of the largest), the first moments to 1e-9 of the largest (both
+    twins are within 2-4e-10 of an 80-bit evaluation: the moment's cancellation), and
+    each particle's forces sum to its contact forces."""
+    b = loads.rounded_boundary(octagon())
+    ap = R_CORE * math.cos(math.pi / 8) + A
+    vtx = np.array([R_CORE * math.cos(math.pi / 8) + A * math.cos(0.3),
+                    R_CORE * math.sin(math.pi / 8) + A * math.sin(0.3)])
+    at = np.array([[0.003, ap], [0.0, -ap], vtx, [-0.004, ap]])
+    f = np.array([[500.0, -2.5e4], [-3e3, 2.5e4], [-2e4, -8e3], [9e3, -1.5e4]])
+    pid = np.array([0, 0, 1, 2])
+    o, e, _, _ = loads.place_contacts(b, f, at)
+    n, t = b.normals[e], b.tangents[e]
+    c, w, p0, q0, point = patches.hertz_strip_arrays(-(f * n).sum(1), (f * t).sum(1), A,
+                                                     2.5e9, 0.5)
+    assert not point.any() and c.size == 7
+    args = (b, o[c], e[c], w, p0, q0, pid[c], 3)
+    (F1, M1), (F2, M2) = (patches.strip_element_forces_many(*args, backend=be)
+                          for be in ("numba", "numpy"))
+    np.testing.assert_allclose(F1, F2, rtol=0, atol=1e-13 * np.abs(F2).max())
+    np.testing.assert_allclose(M1, M2, rtol=0, atol=1e-9 * np.abs(M2).max())
+    np.testing.assert_allclose(F1.sum(1), [f[0] + f[1], f[2], f[3]], rtol=1e-9,
+                               atol=1e-7 * 2.5e4)
 
 
 def test_table_interpolates_the_exact_remainder():

@@ -8,8 +8,10 @@ solver's traction-to-stress operator at the points.
   (:func:`pybsem.bem.loads.remainder_table`), so ``K t_R`` is a few columns of the cached
   product ``K @ table`` per contact (6: three table positions, two force components).
   Per particle the cost is O(points x contacts): those columns and the Flamant fields.
-- ``hertz``: ``t_R`` is integrated per contact (the patch size depends on the force) and
-  multiplies the whole of ``K``.
+- ``hertz``: ``t_R`` is integrated per contact (the patch size depends on the force), for
+  all strips of all particles in one compiled loop (:mod:`pybsem.bem.patches`), and
+  multiplies the whole of ``K``: per particle O(elements x patch nodes) for ``t_R`` and
+  O(points x elements) for the product.
 
 All forces here are per unit thickness (N/m).
 """
@@ -20,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import coupling, halfplane, imbalance, loads, regularise
+from .patches import hertz_strip_arrays, strip_element_forces_many
 from .boundary import _as_points
 
 __all__ = ["ContactModelMethods", "ContactLoads", "effective_modulus", "point_table_loads", "point_stress",
@@ -111,40 +114,33 @@ def point_stress(cl, points, R, n_elements, backend="numba"):
 
 
 def hertz_patches(cl, boundary, R_star, E_star, mu):
-    """Strips ``(contact, w, p0, q0)`` of every contact (:func:`loads.hertz_strips`);
-    contacts without a compressive normal force stay point forces (the returned mask)."""
+    """Strips of every contact as arrays ``(contact, w, p0, q0)``, one row per strip
+    (:func:`pybsem.bem.patches.hertz_strip_arrays`); contacts without a compressive
+    normal force stay point forces (the returned mask)."""
     n = boundary.normals[cl.elements]
     t = boundary.tangents[cl.elements]
     P = -(cl.forces * n).sum(1)
     Q = (cl.forces * t).sum(1)
-    Rs = np.broadcast_to(np.asarray(R_star, float), P.shape)
-    strips, point = [], np.ones(P.size, bool)
-    for c in range(P.size):
-        for w, p0, q0 in loads.hertz_strips(float(P[c]), float(Q[c]), float(Rs[c]),
-                                            E_star, mu):
-            strips.append((c, w, p0, q0))
-            point[c] = False
-    return strips, point
+    c, w, p0, q0, point = hertz_strip_arrays(P, Q, R_star, E_star, mu)
+    return (c, w, p0, q0), point
 
 
 def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=None):
     """``hertz`` model: remainder tractions (k, 4N), Pa (means and linear parts,
-    :func:`pybsem.bem.loads.element_tractions`)."""
+    :func:`pybsem.bem.loads.element_tractions`), every strip of every particle in one
+    call (:func:`pybsem.bem.patches.strip_element_forces_many`)."""
     b = boundary
-    k = cl.n_particles
-    strips, point = patches if patches is not None else hertz_patches(cl, b, R_star,
-                                                                      E_star, mu)
-    o = cl.origins[point]
-    f1, m1 = loads.point_element_forces(b, o, cl.forces[point], backend=backend,
-                                        moments=True)
-    m1 *= loads.linear_weights(b, o)[:, :, None]
-    ef, em = np.zeros((k, b.n_elements, 2)), np.zeros((k, b.n_elements, 2))
-    np.add.at(ef, cl.particle[point], f1)
-    np.add.at(em, cl.particle[point], m1)
-    for c, w, p0, q0 in strips:
-        f1, m1 = loads.strip_element_forces(b, cl.origins[c], cl.elements[c], w, p0, q0)
-        ef[cl.particle[c]] += f1
-        em[cl.particle[c]] += m1
+    (c, w, p0, q0), point = patches if patches is not None else \
+        hertz_patches(cl, b, R_star, E_star, mu)
+    ef, em = strip_element_forces_many(b, cl.origins[c], cl.elements[c], w, p0, q0,
+                                       cl.particle[c], cl.n_particles, backend)
+    if np.any(point):
+        o = cl.origins[point]
+        f1, m1 = loads.point_element_forces(b, o, cl.forces[point], backend=backend,
+                                            moments=True)
+        m1 *= loads.linear_weights(b, o)[:, :, None]
+        np.add.at(ef, cl.particle[point], f1)
+        np.add.at(em, cl.particle[point], m1)
     return loads.element_tractions(b, ef, em)
 
 
@@ -156,10 +152,12 @@ def hertz_stress(cl, boundary, points, K, K1, R_star, mu, E_star, backend="numba
     strips, point = hertz_patches(cl, b, R_star, E_star, mu)
     T = hertz_tractions(cl, b, R_star, mu, E_star, backend, (strips, point))
     sigma = T[:, :N2] @ K.T + T[:, N2:] @ K1.T
-    sigma += halfplane.flamant_stress_groups(points, cl.origins[point], cl.forces[point],
-                                             cl.particle[point], k, backend).reshape(k, -1)
-    if strips:
-        c, w, p0, q0 = (np.array(v) for v in zip(*strips))
+    if np.any(point):
+        sigma += halfplane.flamant_stress_groups(points, cl.origins[point],
+                                                 cl.forces[point], cl.particle[point], k,
+                                                 backend).reshape(k, -1)
+    c, w, p0, q0 = strips
+    if c.size:
         e = cl.elements[c]
         sigma += halfplane.strip_stress_groups(points, cl.origins[c], b.tangents[e],
                                                -b.normals[e], w, p0, q0, cl.particle[c], k,
