@@ -22,12 +22,57 @@ struct CoreFeature {
   bool inside;    // X strictly inside the core polygon (n >= 3 only)
 };
 
-/* contact-model.md 2, step 1: over every edge the clamped projection, the smallest
+/* The clamped projection of X on edge e = (A, B) = (xy[e], xy[e + 1 mod n]): Y, its squared
+   distance d2 and the feature vertex (e: t <= 0, e + 1 mod n: t >= 1, else -1). t = num /
+   den, the division only for an interior point: with den > 0 and correctly rounded
+   division, num <= 0 gives t <= 0 and num >= den gives t >= 1, so the branches are those of
+   the plain t = num / den test. */
+inline double edge_projection(const double X[2], const double *xy, int n, int e, double Y[2],
+                              int &vert)
+{
+  const int e1 = (e + 1 == n) ? 0 : e + 1;
+  const double ax = xy[2 * e], ay = xy[2 * e + 1];
+  const double bx = xy[2 * e1], by = xy[2 * e1 + 1];
+  const double abx = bx - ax, aby = by - ay;
+  const double wx = X[0] - ax, wy = X[1] - ay;
+  const double num = wx * abx + wy * aby, den = abx * abx + aby * aby;
+  double t = 0.0;
+  if (num > 0.0 && num < den) t = num / den;
+  if (num <= 0.0 || (num < den && t <= 0.0)) {
+    Y[0] = ax;
+    Y[1] = ay;
+    vert = e;
+  } else if (num >= den || t >= 1.0) {
+    Y[0] = bx;
+    Y[1] = by;
+    vert = e1;
+  } else {
+    Y[0] = ax + t * abx;
+    Y[1] = ay + t * aby;
+    vert = -1;
+  }
+  const double dx = Y[0] - X[0], dy = Y[1] - X[1];
+  return dx * dx + dy * dy;
+}
+
+/* cross(B - A, X - A) of edge e: < 0 when X is on the edge's outer side (the edge faces X) */
+inline double edge_cross(const double X[2], const double *xy, int n, int e)
+{
+  const int e1 = (e + 1 == n) ? 0 : e + 1;
+  const double ax = xy[2 * e], ay = xy[2 * e + 1];
+  const double abx = xy[2 * e1] - ax, aby = xy[2 * e1 + 1] - ay;
+  return abx * (X[1] - ay) - aby * (X[0] - ax);
+}
+
+/* contact-model.md 2, step 1, over every edge: the clamped projection, the smallest
    distance (compared as dx*dx + dy*dy; ties: the lower edge index); Y_e = A exactly when
    t <= 0, B when t >= 1. A two-vertex core (a segment, edges 0->1 and 1->0 on the same
    line) is projected on edge 0 only, and an interior closest point is edge 0 when X is on
    edge 0's outer side (cross(B - A, X - A) < 0), else edge 1: the edge that faces X (the
-   literal two-edge minimum would be decided by rounding). */
+   literal two-edge minimum would be decided by rounding). For a core of n >= 3 vertices
+   the rule of step 1 takes only the edges that face X (closest_feature_facing) when there
+   are any; this is the rule over every edge, used when none does (X inside or on the
+   core: the error state). */
 inline void closest_feature(const double X[2], const double *xy, int n, CoreFeature &f)
 {
   f.inside = false;
@@ -46,48 +91,62 @@ inline void closest_feature(const double X[2], const double *xy, int n, CoreFeat
   f.edge = -1;
   f.vertex = -1;
   for (int e = 0; e < ne; e++) {
-    const int e1 = (e + 1 == n) ? 0 : e + 1;
-    const double ax = xy[2 * e], ay = xy[2 * e + 1];
-    const double bx = xy[2 * e1], by = xy[2 * e1 + 1];
-    const double abx = bx - ax, aby = by - ay;
-    const double wx = X[0] - ax, wy = X[1] - ay;
-    const double cross = abx * wy - aby * wx;
+    const double cross = edge_cross(X, xy, n, e);
     if (!(cross > 0.0)) all_left = false;
-    // t = num / den, clamped; the division only for an interior point: with den > 0 and
-    // correctly rounded division, num <= 0 gives t <= 0 and num >= den gives t >= 1, so
-    // the branches are those of the plain t = num / den test
-    const double num = wx * abx + wy * aby, den = abx * abx + aby * aby;
-    double yx, yy;
+    double Y[2];
     int vert;
-    double t = 0.0;
-    if (num > 0.0 && num < den) t = num / den;
-    if (num <= 0.0 || (num < den && t <= 0.0)) {
-      yx = ax;
-      yy = ay;
-      vert = e;
-    } else if (num >= den || t >= 1.0) {
-      yx = bx;
-      yy = by;
-      vert = e1;
-    } else {
-      yx = ax + t * abx;
-      yy = ay + t * aby;
-      vert = -1;
-    }
-    const double dx = yx - X[0], dy = yy - X[1];
-    const double d2 = dx * dx + dy * dy;
+    const double d2 = edge_projection(X, xy, n, e, Y, vert);
     if (f.edge < 0 || d2 < best) {
       best = d2;
       best_cross = cross;
       f.edge = e;
       f.vertex = vert;
-      f.Y[0] = yx;
-      f.Y[1] = yy;
+      f.Y[0] = Y[0];
+      f.Y[1] = Y[1];
     }
   }
   if (n == 2 && f.vertex < 0 && !(best_cross < 0.0)) f.edge = 1;
   f.d = std::sqrt(best);
   f.inside = all_left;
+}
+
+/* contact-model.md 2, step 1, for a core of n >= 3 vertices and a vertex X that some edge
+   faces (cross(B - A, X - A) < 0): the minimum of closest_feature() taken over the facing
+   edges only (same projection, same comparison, ties: the lower edge index). `facing`
+   holds bit e for each facing edge e < 64; with `far`, the edges from 64 on are tested
+   again here (cross < 0). X is outside the core then (f.inside = false). The closest point
+   of a convex core to an outside point lies on an edge that faces it, so this differs from
+   the minimum over every edge only by rounding-level ties; the reference DEM takes the same
+   minimum (pybsem/dem/geometry.py). */
+inline void closest_feature_facing(const double X[2], const double *xy, int n,
+                                   unsigned long long facing, bool far, CoreFeature &f)
+{
+  f.inside = false;
+  f.edge = -1;
+  f.vertex = -1;
+  f.Y[0] = f.Y[1] = 0.0;
+  double best = 0.0;
+  auto candidate = [&](int e) {
+    double Y[2];
+    int vert;
+    const double d2 = edge_projection(X, xy, n, e, Y, vert);
+    if (f.edge < 0 || d2 < best) {
+      best = d2;
+      f.edge = e;
+      f.vertex = vert;
+      f.Y[0] = Y[0];
+      f.Y[1] = Y[1];
+    }
+  };
+  while (facing) {
+    const int e = __builtin_ctzll(facing);
+    facing &= facing - 1;
+    candidate(e);
+  }
+  if (far)
+    for (int e = 64; e < n; e++)
+      if (edge_cross(X, xy, n, e) < 0.0) candidate(e);
+  f.d = std::sqrt(best);
 }
 
 /* contact-model.md 2, steps 2-3, for a vertex X (sphero-radius a1) whose closest point on
@@ -173,27 +232,41 @@ inline bool for_each_pair_contact(const double *xyP, int nP, const double sP[2],
       const double X[2] = {xy1[2 * v], xy1[2 * v + 1]};
       const double gx = X[0] - s2[0], gy = X[1] - s2[1];
       if (gx * gx + gy * gy > reach2) continue;
+      CoreFeature f;
       if (n2 >= 3) {
         // An edge line with X on its outer side farther than a1 + a2 (bench/: ~5 % fewer
         // instructions) separates X from the convex core: no contact, and X is not inside it
-        // either (margin 1e-9 as the reach test)
+        // either (margin 1e-9 as the reach test). The edges that face X (cross < 0) are the
+        // candidates of its closest point (closest_feature_facing); bit e of `facing` for
+        // edge e < 64, `far` for a later one
         const double r = (a1 + a2) * (1.0 + 1e-9);
         const double r2 = r * r;
-        bool sep = false;
+        bool sep = false, far = false;
+        unsigned long long facing = 0;
         for (int e = 0; e < n2; e++) {
           const int e1 = (e + 1 == n2) ? 0 : e + 1;
           const double ax = xy2[2 * e], ay = xy2[2 * e + 1];
           const double abx = xy2[2 * e1] - ax, aby = xy2[2 * e1 + 1] - ay;
           const double cross = abx * (X[1] - ay) - aby * (X[0] - ax);
-          if (cross < 0.0 && cross * cross > r2 * (abx * abx + aby * aby)) {
-            sep = true;
-            break;
+          if (cross < 0.0) {
+            if (cross * cross > r2 * (abx * abx + aby * aby)) {
+              sep = true;
+              break;
+            }
+            if (e < 64)
+              facing |= 1ULL << e;
+            else
+              far = true;
           }
         }
         if (sep) continue;
+        if (facing || far)
+          closest_feature_facing(X, xy2, n2, facing, far, f);
+        else
+          closest_feature(X, xy2, n2, f);    // X inside or on the core: the error below
+      } else {
+        closest_feature(X, xy2, n2, f);
       }
-      CoreFeature f;
-      closest_feature(X, xy2, n2, f);
       if (f.inside || f.d == 0.0) {
         err.dir = dir;
         err.vertex = v;

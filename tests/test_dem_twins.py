@@ -96,6 +96,34 @@ def test_numba_equals_numpy_on_random_scenes(rules, seed):
     assert a.result().raw_int.shape[0] >= 10
 
 
+def test_closest_point_of_an_outside_vertex_is_on_a_facing_edge():
+    """The closest-feature rule takes the minimum over the edges that face X (cross < 0);
+    for points outside the core it is the minimum over every edge (computed here with its
+    own arithmetic), as the convexity of the core says."""
+    rng = np.random.default_rng(11)
+    for shape in random_shapes():
+        V = shape.vertices @ np.array([[0.6, -0.8], [0.8, 0.6]]).T + [0.3, -0.1]
+        n = V.shape[0]
+        if n < 3:
+            continue
+        X = np.vstack([rng.uniform(-0.05, 0.05, (400, 2)) + [0.3, -0.1],
+                       V + 0.004 * rng.normal(size=V.shape)])
+        A, B = V, np.roll(V, -1, axis=0)
+        ab = B - A
+        w = X[:, None, :] - A[None]
+        t = np.clip((w * ab[None]).sum(-1) / (ab * ab).sum(-1)[None], 0.0, 1.0)
+        Y = A[None] + t[..., None] * ab[None]
+        d2_all = ((Y - X[:, None, :]) ** 2).sum(-1).min(1)
+        ref = closest_features(X, V)
+        out = ~ref["inside"]
+        assert out.sum() > 100
+        np.testing.assert_allclose(ref["d2"][out], d2_all[out], rtol=1e-14, atol=1e-30)
+        gv = np.ascontiguousarray(V)
+        for k in np.flatnonzero(out):
+            d2 = closest_feature_nb(X[k, 0], X[k, 1], gv, 0, n)[2]
+            assert abs(d2 - d2_all[k]) <= 1e-14 * d2_all[k]
+
+
 def test_closest_feature_twins_on_random_points():
     rng = np.random.default_rng(7)
     for shape in random_shapes():

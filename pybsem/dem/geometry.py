@@ -10,7 +10,11 @@ Two implementations of the same rule, written separately on purpose:
 Rule (contact-model.md section 2.1, plus the two-vertex clarification of ``docs/reference-dem.md``):
 over every edge e = (A, B) of the core, ``t = clamp(((X - A).(B - A)) / |B - A|^2, 0, 1)``,
 ``Y_e = A`` if t == 0, ``B`` if t == 1, else ``A + t (B - A)``; the edge with the smallest
-squared distance ``dx*dx + dy*dy`` wins, ties keep the lower edge index. t == 0: feature
+squared distance ``dx*dx + dy*dy`` wins, ties keep the lower edge index. For a core of three
+or more vertices the minimum is taken over the edges that face X (``cross(B - A, X - A) <
+0``) when there is one, else over every edge (X inside or on the core): the closest point
+of a convex core to an outside point lies on a facing edge, so this is the plain minimum
+but for rounding-level ties, and it is what the plugin computes. t == 0: feature
 vertex e; t == 1: vertex (e+1) mod n; else edge e. A one-vertex core (disk): Y = vertex 0.
 A two-vertex core (segment): only edge 0 is projected on; an interior closest point is
 reported as edge 0 when X lies on its outer side (``cross(B - A, X - A) < 0``) and edge 1
@@ -49,6 +53,14 @@ def closest_feature_nb(xx, xy, gv, off, n):
     byx = 0.0
     byy = 0.0
     bcr = 0.0
+    # the minimum over the facing edges (cross < 0; n >= 3 only), kept beside the one over
+    # every edge, which is used when no edge faces X
+    fbest = np.inf
+    fe = -1
+    ft = 0.0
+    fyx = 0.0
+    fyy = 0.0
+    fcr = 0.0
     for e in range(ne):
         b = e + 1
         if b == n:
@@ -86,6 +98,20 @@ def closest_feature_nb(xx, xy, gv, off, n):
             byx = yx
             byy = yy
             bcr = cr
+        if n >= 3 and cr < 0.0 and d2 < fbest:
+            fbest = d2
+            fe = e
+            ft = t
+            fyx = yx
+            fyy = yy
+            fcr = cr
+    if fe >= 0:
+        best = fbest
+        be = fe
+        bt = ft
+        byx = fyx
+        byy = fyy
+        bcr = fcr
     if bt == 0.0:
         kind = KIND_VERTEX
         idx = be
@@ -132,6 +158,10 @@ def closest_features(X, V):
     dx = yx - X[:, None, 0]
     dy = yy - X[:, None, 1]
     d2 = dx * dx + dy * dy
+    if n >= 3:
+        # only the facing edges (cross < 0) compete, when X has one (see the module's rule)
+        faces = cr < 0.0
+        d2 = np.where(faces.any(axis=1)[:, None] & ~faces, np.inf, d2)
     e = np.argmin(d2, axis=1)  # first minimum: ties keep the lower edge index
     r = np.arange(m)
     te = t[r, e]
