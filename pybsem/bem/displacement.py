@@ -1,14 +1,26 @@
 """Displacements of a loaded particle: at the displacement nodes and at interior points
 (Somigliana identity), up to a rigid-body motion. A part of :class:`StressSolver`, which
 provides the load (``_load``), the balanced traction-to-displacement operator (``_XP``) and
-the point bookkeeping."""
+the point bookkeeping.
+
+Contact forces with the ``point`` and ``hertz`` models: as for the stress
+(:mod:`pybsem.bem.loads`), ``u = sum_c u_c + u_R``: the half-plane displacements of the
+contacts (:mod:`pybsem.bem.halfplane_displacement`, Flamant's point force or the strip
+integrated over its patch, ``ln(r / size)``, ``size`` the boundary's radius) plus the BEM
+displacement of the remainder traction (its element means and linear parts,
+``u_R = Kd t_mean + Kd1 t_lin``, ``Kd = G_i P - H_i XP``, ``Kd1 = G_i1 - G_i D W1 - H_i
+XP1``, balanced as the stress operators). The rigid-body motion is that of these
+definitions (the remainder's nodal displacements orthogonal to the rigid modes, the
+half-plane fields without one of their own): it differs from the ``paper`` model's.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import assembly, regularise
+from . import assembly, halfplane_displacement as hpu, kernels, regularise
 from .boundary import _as_points
+from .contact_models import hertz_patches, hertz_tractions, point_table_loads
 
 
 class DisplacementMethods:
@@ -33,11 +45,12 @@ class DisplacementMethods:
         return (self._XP[:, cols] @ vals).reshape(-1, 2)
 
     def displacement(self, points, traction=None, *, forces=None, at=None, roles=None,
-                     vertices=None, edges=None, outside="nan"):
+                     vertices=None, edges=None, outside="nan", R_star=None, mu=None):
         """Displacement at interior points (Somigliana identity), m.
 
-        Same load arguments and rigid-body convention as :meth:`boundary_displacement`;
-        ``outside`` as in :meth:`stress`.
+        Same load arguments as :meth:`stress`; the rigid-body convention of
+        :meth:`boundary_displacement` (``point``, ``hertz`` with contact forces: the module
+        docstring's); ``outside`` as in :meth:`stress`.
 
         Returns
         -------
@@ -47,23 +60,69 @@ class DisplacementMethods:
         p = _as_points(points)
         key = self._key(p)
         self._check_points(p, key, outside, accuracy=False)
-        if forces is not None:
-            self._require_paper("displacement()")
+        if forces is not None and self.load_model != "paper":
+            return self._contact_displacement(p, key, forces, at, roles, vertices, edges,
+                                              R_star, mu)
         cols, vals, imb = self._load(traction, forces, at, roles, vertices, edges)
         self._check_imbalance(imb)
-        K = self._disp_ops.get(key)
-        if K is None:
-            self._check_operator_memory(p.shape[0], 2, "displacement")
-            K = np.full((2 * p.shape[0], 2 * self.n_elements), np.nan, order="F")
-            ok = np.nonzero(self._point_info(p, key).inside)[0]
-            if ok.size:
-                Gi, Hi = assembly.displacement_operators(self.boundary,
-                                                         self.evaluation_points(p)[ok],
-                                                         self.nu_kernel, self.shear_modulus,
-                                                         self.scheme, self.backend)
-                rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)
-                K[rows] = regularise.apply_balancing(Gi, self._bal) - Hi @ self._XP
-            self._disp_ops[key] = K
-            while len(self._disp_ops) > self.cache_size:
-                self._disp_ops.popitem(last=False)
+        K = self._displacement_operators(p, key)[0]
         return (K[:, cols] @ vals).reshape(-1, 2)
+
+    def _displacement_operators(self, p, key):
+        """``(Kd, Kd1)`` (2m, 2N) at the points (NaN rows outside), cached: the balanced
+        mean tractions' and (``point``, ``hertz``; else None) the linear modes'."""
+        ops = self._disp_ops.get(key)
+        if ops is not None:
+            return ops
+        m, N2 = p.shape[0], 2 * self.n_elements
+        self._check_operator_memory(m, 4 if self._linear else 2, "displacement")
+        K = np.full((2 * m, N2), np.nan, order="F")
+        K1 = np.full((2 * m, N2), np.nan, order="F") if self._linear else None
+        ok = np.nonzero(self._point_info(p, key).inside)[0]
+        if ok.size:
+            b = self.boundary
+            _, node_map = assembly.displacement_nodes(b, self.scheme)
+            Gi, Hi, on, *Gi1 = kernels.boundary_integrals(
+                self.evaluation_points(p)[ok], b.starts, b.tangents, b.normals, b.lengths,
+                self.nu_kernel, self.shear_modulus, assembly._SCHEME_SHAPES[self.scheme][1],
+                node_map, int(node_map.max()) + 1, backend=self.backend,
+                linear=self._linear)
+            if on.any():
+                raise ValueError("an evaluation point lies on the boundary")
+            rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)
+            K[rows] = regularise.apply_balancing(Gi, self._bal) - Hi @ self._XP
+            if self._linear:
+                K1[rows] = Gi1[0] - (Gi @ self._bal[0]) @ self._W1 - Hi @ self._XP1
+        self._disp_ops[key] = (K, K1)
+        while len(self._disp_ops) > self.cache_size:
+            self._disp_ops.popitem(last=False)
+        return K, K1
+
+    def _contact_displacement(self, p, key, forces, at, roles, vertices, edges, R_star,
+                              mu):
+        """``point``/``hertz``: displacement (m, 2) of one contact set (module docstring)."""
+        f, q = self._contact_arrays(None, forces, at)
+        cl = self._contact_set(f, q, np.zeros(f.shape[0], np.int64), 1, roles, vertices,
+                               edges)
+        b, N2 = self.boundary, 2 * self.n_elements
+        x = self._cached_evaluation_points(p, key)
+        args = (self.shear_modulus, 3.0 - 4.0 * self.nu_kernel, b.size, self.backend)
+        if self.load_model == "point":
+            T = np.asarray(point_table_loads(cl, self.n_elements)
+                           @ self._remainder_table().T)
+            point = np.ones(f.shape[0], bool)
+            u = 0.0
+        else:
+            Rs, mu_ = self._hertz_args(R_star, mu)
+            (c, w, p0, q0), point = hertz_patches(cl, b, Rs, self.E_star, mu_)
+            T = hertz_tractions(cl, b, Rs, mu_, self.E_star, self.backend,
+                                ((c, w, p0, q0), point))
+            e = cl.elements[c]
+            u = hpu.strip_displacement(x, cl.origins[c], b.tangents[e], -b.normals[e], w,
+                                       p0, q0, *args) if c.size else 0.0
+        self._check_imbalance(self._contact_imbalances(cl, T @ self._E_linear().T)[0])
+        e = cl.elements[point]
+        u = u + hpu.flamant_displacement(x, cl.origins[point], cl.forces[point],
+                                         -b.normals[e], *args)
+        K, K1 = self._displacement_operators(p, key)
+        return (K @ T[0, :N2] + K1 @ T[0, N2:]).reshape(-1, 2) + u
