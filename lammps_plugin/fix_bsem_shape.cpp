@@ -392,6 +392,18 @@ void FixBsemShape::global_vertices(int i, double *xy) const
   }
 }
 
+void FixBsemShape::global_core(int i, double *gx, double *gy) const
+{
+  const BsemShape &s = shapes[atom->ivector[ishape][i] - 1];
+  const double th = atom->dvector[itheta][i];
+  const double c = std::cos(th), sn = std::sin(th);
+  const double x0 = atom->x[i][0], y0 = atom->x[i][1];
+  for (int k = 0; k < s.nvertex; k++) {
+    gx[k] = x0 + (c * s.x[k] - sn * s.y[k]);
+    gy[k] = y0 + (sn * s.x[k] + c * s.y[k]);
+  }
+}
+
 int *FixBsemShape::shape_vector() const
 {
   return atom->ivector[ishape];

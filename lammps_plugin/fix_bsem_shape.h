@@ -67,6 +67,8 @@ class FixBsemShape : public Fix {
   double inertia(int i) const;        // rmass[i] * inertia_per_mass of its shape
   // the 2*nvertex global coordinates X = s + R(theta) v of atom i's core vertices
   void global_vertices(int i, double *xy) const;
+  // the same coordinates into separate arrays gx[k], gy[k]
+  void global_core(int i, double *gx, double *gy) const;
   double min_sphero_radius() const { return a_min; }    // over the shapes in use (all atoms)
   double min_mass() const { return m_min; }             // over all atoms (after apply_properties)
   double max_bounding_radius() const { return rb_max; } // over the shapes in use

@@ -2,7 +2,6 @@
    (docs/contact-model.md 2, 3, 6; docs/commands/pair_bsem.md). */
 #include "pair_bsem.h"
 
-#include "contact_geometry.h"
 #include "contact_history.h"
 #include "fix_bsem_shape.h"
 #include "pair_history.h"
@@ -265,6 +264,22 @@ unsigned long long PairBsem::state_hash() const
 void PairBsem::build_vertex_cache()
 {
   const int nall = atom->nlocal + atom->nghost;
+  // per shape |edge|^2 in the local frame, for the separating-edge prefilter (shapes are
+  // added only between runs)
+  if ((int) shape_den.size() != fshape->nshapes()) {
+    shape_den.assign(fshape->nshapes(), {});
+    for (int k = 0; k < fshape->nshapes(); k++) {
+      const BsemShape &s = fshape->shape(k + 1);
+      const int m = (s.nvertex + 1) & ~1;
+      shape_den[k].assign(m, 0.0);
+      if (s.is_disk()) continue;
+      for (int e = 0; e < s.nvertex; e++) {
+        const int e1 = (e + 1 == s.nvertex) ? 0 : e + 1;
+        const double dx = s.x[e1] - s.x[e], dy = s.y[e1] - s.y[e];
+        shape_den[k][e] = dx * dx + dy * dy;
+      }
+    }
+  }
   // the offsets and radii change only when atoms do: at the setup of a run, in a
   // minimisation, and when the list was built (atoms exchanged, sorted, ghosts renewed)
   const bool same_atoms = !update->setupflag && update->whichflag == 1 && neighbor->ago != 0 &&
@@ -277,26 +292,54 @@ void PairBsem::build_vertex_cache()
     for (int i = 0; i < nall; i++) {
       voff[i] = total;
       const BsemShape &s = fshape->shape(sh[i]);
-      if (!s.is_disk()) total += s.nvertex;
+      if (!s.is_disk()) total += 4 * ((s.nvertex + 1) & ~1);
       vrc[i] = s.bounding_radius - s.sphero_radius;
     }
     voff[nall] = total;
-    vxy.resize(2 * (size_t) total + 2);
+    vxy.resize((size_t) total + 2);
     vcache_nlocal = atom->nlocal;
   }
-  // the rotation itself waits for the atom's first pair (core_vertices): then its vertices
+  // the rotation itself waits for the atom's first pair (core_of): then its vertices
   // are written and read while in cache, and atoms in no pair are not rotated
   vdone.assign(nall, 0);
 }
 
-inline const double *PairBsem::core_vertices(int i)
+/* Core of atom i: a disk's is its centre; a polygon's is rotated (the formula of
+   FixBsemShape::global_vertices) with its edge vectors at its first use, the entry past an
+   odd n a copy of vertex 0 with a zero edge. */
+inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index)
 {
-  double *xy = &vxy[2 * (size_t) voff[i]];
+  bsem::Core c;
+  c.n = s.nvertex;
+  if (s.is_disk()) {
+    c.x = &atom->x[i][0];
+    c.y = &atom->x[i][1];
+    c.ex = c.ey = c.den = nullptr;
+    return c;
+  }
+  const int n = s.nvertex, m = (n + 1) & ~1;
+  double *gx = &vxy[voff[i]];
+  double *gy = gx + m, *ex = gx + 2 * m, *ey = gx + 3 * m;
   if (!vdone[i]) {
-    fshape->global_vertices(i, xy);
+    fshape->global_core(i, gx, gy);
+    for (int k = 0; k < n; k++) {
+      const int k1 = (k + 1 == n) ? 0 : k + 1;
+      ex[k] = gx[k1] - gx[k];
+      ey[k] = gy[k1] - gy[k];
+    }
+    for (int k = n; k < m; k++) {
+      gx[k] = gx[0];
+      gy[k] = gy[0];
+      ex[k] = ey[k] = 0.0;
+    }
     vdone[i] = 1;
   }
-  return xy;
+  c.x = gx;
+  c.y = gy;
+  c.ex = ex;
+  c.ey = ey;
+  c.den = shape_den[shape_index - 1].data();
+  return c;
 }
 
 void PairBsem::compute(int eflag, int vflag)
@@ -352,8 +395,8 @@ void PairBsem::compute(int eflag, int vflag)
 
       const BsemShape &shP = fshape->shape(sh[P]);
       const BsemShape &shQ = fshape->shape(sh[Q]);
-      const double *xyP = shP.is_disk() ? x[P] : core_vertices(P);
-      const double *xyQ = shQ.is_disk() ? x[Q] : core_vertices(Q);
+      const bsem::Core cP = core_of(P, shP, sh[P]);
+      const bsem::Core cQ = core_of(Q, shQ, sh[Q]);
       const double sP[2] = {x[P][0], x[P][1]}, sQ[2] = {x[Q][0], x[Q][1]};
       const double aP = shP.sphero_radius, aQ = shQ.sphero_radius;
       const double amin = std::min(aP, aQ);
@@ -456,8 +499,7 @@ void PairBsem::compute(int eflag, int vflag)
       };
 
       bsem::PairContactError err;
-      if (!bsem::for_each_pair_contact(xyP, shP.nvertex, sP, vrc[P], aP, xyQ, shQ.nvertex, sQ,
-                                       vrc[Q], aQ, on_contact, err)) {
+      if (!bsem::for_each_pair_contact(cP, sP, vrc[P], aP, cQ, sQ, vrc[Q], aQ, on_contact, err)) {
         const int A = err.dir ? Q : P, B = err.dir ? P : Q;
         if (err.disk_in_disk)
           error->one(FLERR,

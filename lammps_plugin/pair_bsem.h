@@ -14,9 +14,11 @@ PairStyle(bsem,PairBsem);
 
 #include "pair.h"
 
+#include "contact_geometry.h"
 #include "contact_law.h"
 #include "contact_record_source.h"
 #include "history_store.h"
+#include "shape_library.h"
 
 #include <vector>
 
@@ -69,12 +71,15 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
   std::vector<ContactRecord> records;
   ContactRecordDemand demand;    // which evaluations keep records
 
-  // global core coordinates of every local and ghost atom for the current evaluation
-  std::vector<double> vxy;       // interleaved x, y
-  std::vector<int> voff;         // atom i's vertices start at vxy[2*voff[i]]
+  // global cores of every local and ghost polygon for the current evaluation: atom i's
+  // block at vxy[voff[i]] holds x[m], y[m], ex[m], ey[m] (m = nvertex rounded up to even;
+  // contact_geometry.h's Core)
+  std::vector<double> vxy;
+  std::vector<int> voff;         // atom i's block offset (doubles)
   std::vector<double> vrc;       // core circumradius of atom i's shape
-  std::vector<char> vdone;       // atom i's vertices are in vxy (computed on first use)
+  std::vector<char> vdone;       // atom i's core is in vxy (computed on first use)
   int vcache_nlocal;             // nlocal when voff and vrc were last built
+  std::vector<std::vector<double>> shape_den;    // per shape: |edge|^2, local frame, m entries
 
   bigint n_extreme;
   double worst_ratio;
@@ -85,8 +90,9 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
   // collective: warns (rank 0) with the run's count and largest delta/a, then resets
   void report_extremes();
   void build_vertex_cache();
-  // atom i's global core vertices, rotated into vxy at its first use in this evaluation
-  inline const double *core_vertices(int i);
+  // atom i's global core, rotated into vxy at its first use in this evaluation (a disk: its
+  // centre x[i])
+  inline bsem::Core core_of(int i, const BsemShape &s, int shape_index);
   void check_time_step();
 };
 
