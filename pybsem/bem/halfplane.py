@@ -391,7 +391,7 @@ def flamant_stress_groups(points, origins, forces, group, n_groups, backend="num
     return out
 
 
-@_njit
+@numba.njit(cache=True, fastmath=True)
 def _mn_scalar(s, z, w):
     A = w * w - s * s + z * z
     R = math.sqrt(A * A + 4.0 * s * s * z * z)
@@ -405,25 +405,24 @@ def _mn_scalar(s, z, w):
     return math.sqrt(m2), math.copysign(math.sqrt(n2), s)
 
 
-@_njit
+@numba.njit(cache=True, fastmath=True)   # the hot per-particle loop of hertz: SIMD
 def _strip_groups_loop(p, o, T, V, w, p0, q0, group, out):
     for c in range(o.shape[0]):
-        g = group[c]
+        g, ox, oy, wc = group[c], o[c, 0], o[c, 1], w[c]
+        tx, ty, vx, vy = T[c, 0], T[c, 1], V[c, 0], V[c, 1]
+        a1, b1 = p0[c] / wc, q0[c] / wc
         for a in range(p.shape[0]):
-            dx = p[a, 0] - o[c, 0]
-            dy = p[a, 1] - o[c, 1]
-            s = dx * T[c, 0] + dy * T[c, 1]
-            z = max(dx * V[c, 0] + dy * V[c, 1], 0.0)
-            m, n = _mn_scalar(s, z, w[c])
+            dx = p[a, 0] - ox
+            dy = p[a, 1] - oy
+            s = dx * tx + dy * ty
+            z = max(dx * vx + dy * vy, 0.0)
+            m, n = _mn_scalar(s, z, wc)
             d = m * m + n * n
             gg = (z * z + n * n) / d if d > 0 else 0.0
             hh = (m * m - z * z) / d if d > 0 else 0.0
-            a1 = p0[c] / w[c]
-            b1 = q0[c] / w[c]
             ss = -a1 * (m * (1.0 + gg) - 2.0 * z) + b1 * (n * (2.0 + hh) - 2.0 * s)
             sz = -a1 * m * (1.0 - gg) - b1 * n * hh
             tsz = -a1 * n * hh - b1 * (m * (1.0 + gg) - 2.0 * z)
-            tx, ty, vx, vy = T[c, 0], T[c, 1], V[c, 0], V[c, 1]
             out[g, a, 0] += ss * tx * tx + sz * vx * vx + 2.0 * tsz * tx * vx
             out[g, a, 1] += ss * ty * ty + sz * vy * vy + 2.0 * tsz * ty * vy
             out[g, a, 2] += ss * tx * ty + sz * vx * vy + tsz * (tx * vy + ty * vx)
