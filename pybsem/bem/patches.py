@@ -46,15 +46,18 @@ _NEAR = 3
 #: FAR_NODES[i] Gauss-Chebyshev nodes of the second kind (``int_-1^1 sqrt(1-u^2) f(u) du
 #: = sum_i pi/(n+1) sin^2 t_i f(cos t_i)``, ``t_i = i pi/(n+1)``, error ~ (w / 2r)^(2n)):
 #: the same element forces as the full quadrature to 1e-15 of the largest (measured)
-FAR_PATCH, FAR_NODES = (8.0, 32.0), (6, 4)
+FAR_PATCH, FAR_NODES = (8.0, 32.0, 128.0), (6, 4, 3)
 
 
-def _chebyshev2(n):
+def _chebyshev2(n, width):
     t = np.arange(1, n + 1) * math.pi / (n + 1)
-    return np.cos(t), math.pi / (n + 1) * np.sin(t) ** 2
+    u, w = np.zeros(width), np.zeros(width)
+    u[:n], w[:n] = np.cos(t), math.pi / (n + 1) * np.sin(t) ** 2
+    return u, w
 
 
-(_U6, _W6), (_U4, _W4) = (_chebyshev2(n) for n in FAR_NODES)
+#: the far rules' nodes and weights, one row per rule (zero-padded)
+_UF, _WF = (np.array(v) for v in zip(*(_chebyshev2(n, max(FAR_NODES)) for n in FAR_NODES)))
 
 def hertz_strip_arrays(P, Q, R_star, E_star, mu):
     """:func:`pybsem.bem.loads.hertz_strips` of many contacts (module docstring).
@@ -146,7 +149,8 @@ def _segment_distance(ox, oy, ax, ay, tx, ty, L):
     """Distance from ``o`` to the element from ``a`` along unit ``t``, length ``L``."""
     rx, ry = ox - ax, oy - ay
     s = min(max(rx * tx + ry * ty, 0.0), L)
-    return math.hypot(rx - s * tx, ry - s * ty)
+    qx, qy = rx - s * tx, ry - s * ty
+    return math.sqrt(qx * qx + qy * qy)
 
 
 @_njit
@@ -159,9 +163,10 @@ def _linear_weight(dist, L):
 
 
 @_njit
-def _flamant_on_element(ax, ay, tx, ty, nx, ny, L, ox, oy, fx, fy, tol, acc):
+def _flamant_on_element(ax, ay, tx, ty, nx, ny, L, c, ox, oy, fx, fy, tol, acc):
     """Adds ``-int sigma . n ds`` and its first Legendre moment of a point force ``f`` at
-    ``o`` on a straight element to ``acc`` (fx, fy, mx, my): the J0-J3 of
+    ``o`` on a straight element (start ``a``, tangent ``t``, normal ``n``, length ``L``,
+    ``c = 2 / L``) to ``acc`` (fx, fy, mx, my): the J0-J3 of
     :func:`pybsem.bem.halfplane.flamant_element_forces_numpy` with one angle and one
     logarithm per element, ``theta_b - theta_a = atan2(d L, d^2 + u_a u_b)`` (the angle
     between ``(d, u_a)`` and ``(d, u_b)``, either sign of ``d``) and ``ln r_b^2 - ln r_a^2
@@ -172,13 +177,15 @@ def _flamant_on_element(ax, ay, tx, ty, nx, ny, L, ox, oy, fx, fy, tol, acc):
         return
     ua = rx * tx + ry * ty
     ub = ua + L
-    ia, ib = 1.0 / (d * d + ua * ua), 1.0 / (d * d + ub * ub)
+    rb2 = d * d + ub * ub
+    ia = 1.0 / (d * d + ua * ua)
+    ib = 1.0 / rb2
     dth = math.atan2(d * L, d * d + ua * ub)
-    ddu = d * ub * ib - d * ua * ia
+    ddu = d * (ub * ib - ua * ia)
     j0, j1, j2 = 0.5 * (ddu + dth), -0.5 * d * d * (ib - ia), 0.5 * (dth - ddu)
-    j3 = 0.5 * d * (math.log(ia / ib) + d * d * (ib - ia))
+    j3 = 0.5 * d * (math.log(rb2 * ia) + d * d * (ib - ia))
     fn, ft = fx * nx + fy * ny, fx * tx + fy * ty
-    um, c = ua + 0.5 * L, 2.0 / L
+    um = ua + 0.5 * L
     fe = _TWO_PI * (fn * j0 * nx + j1 * (fn * tx + ft * nx) + ft * j2 * tx)
     mu = _TWO_PI * (fn * d * j1 * nx + d * j2 * (fn * tx + ft * nx) + ft * j3 * tx)
     acc[0] += fe
@@ -190,19 +197,19 @@ def _flamant_on_element(ax, ay, tx, ty, nx, ny, L, ox, oy, fx, fy, tol, acc):
 
 
 @_njit
-def _strip_on_element(j, e, ox, oy, gx, gy, s, wt, A, T, Nrm, L, acc):
-    """Adds to ``acc`` (fx, fy, mx, my) the Flamant sum of one strip's quadrature nodes
-    ``s``, weights ``wt`` (loads ``wt g``) on element ``j``; nothing if ``j`` is
-    collinear with the loaded element ``e`` (module docstring)."""
+def _strip_on_element(j, e, ox, oy, gx, gy, s, wt, nq, A, T, Nrm, L, acc):
+    """Adds to ``acc`` (fx, fy, mx, my) the Flamant sum of one strip's first ``nq``
+    quadrature nodes ``s``, weights ``wt`` (loads ``wt g``) on element ``j``; nothing if
+    ``j`` is collinear with the loaded element ``e`` (module docstring)."""
     nx, ny = Nrm[e, 0], Nrm[e, 1]
     if abs((A[j, 0] - ox) * nx + (A[j, 1] - oy) * ny) <= 1e-12 * L[j] and \
             Nrm[j, 0] * nx + Nrm[j, 1] * ny > 1.0 - 1e-12:
         return False
-    tx, ty = T[e, 0], T[e, 1]
-    for q in range(s.size):
+    tx, ty, c = T[e, 0], T[e, 1], 2.0 / L[j]
+    for q in range(nq):
         _flamant_on_element(A[j, 0], A[j, 1], T[j, 0], T[j, 1], Nrm[j, 0], Nrm[j, 1], L[j],
-                            ox + s[q] * tx, oy + s[q] * ty, wt[q] * gx, wt[q] * gy, 1e-12,
-                            acc)
+                            c, ox + s[q] * tx, oy + s[q] * ty, wt[q] * gx, wt[q] * gy,
+                            1e-12, acc)
     return True
 
 
@@ -223,8 +230,8 @@ def _patch_share(s0, L, w, gx, gy, acc):
 
 
 @_njit
-def _strips_loop(A, B, T, Nrm, L, S, o, el, w, p0, q0, group, XG, WG, U6, W6, U4, W4,
-                 far6, far4, out, mom):
+def _strips_loop(A, B, T, Nrm, L, S, o, el, w, p0, q0, group, XG, WG, UF, WF, nf, far,
+                 out, mom):
     N, Ltot = A.shape[0], S[-1]
     acc = np.zeros(4)
     breaks = np.empty(2 * (2 * _NEAR + 1))
@@ -236,18 +243,20 @@ def _strips_loop(A, B, T, Nrm, L, S, o, el, w, p0, q0, group, XG, WG, U6, W6, U4
             breaks[i] = (A[k, 0] - ox) * tx + (A[k, 1] - oy) * ty
             breaks[2 * _NEAR + 1 + i] = (B[k, 0] - ox) * tx + (B[k, 1] - oy) * ty
         s, wt = _strip_quadrature(wc, breaks, XG, WG)
-        s6, w6, s4, w4 = wc * U6, wc * W6, wc * U4, wc * W4
+        sf, wf = wc * UF, wc * WF
         gx, gy = -p0[c] * nx + q0[c] * tx, -p0[c] * ny + q0[c] * ty
         so = S[e] + ((ox - A[e, 0]) * tx + (oy - A[e, 1]) * ty)
         for j in range(N):
             acc[:] = 0.0
             dist = _segment_distance(ox, oy, A[j, 0], A[j, 1], T[j, 0], T[j, 1], L[j])
-            if dist >= far4 * wc:
-                _strip_on_element(j, e, ox, oy, gx, gy, s4, w4, A, T, Nrm, L, acc)
-            elif dist >= far6 * wc:
-                _strip_on_element(j, e, ox, oy, gx, gy, s6, w6, A, T, Nrm, L, acc)
-            elif _strip_on_element(j, e, ox, oy, gx, gy, s, wt, A, T, Nrm, L, acc) and \
-                    dist < wc:      # only then can the element overlap the patch
+            i = far.size - 1
+            while i >= 0 and dist < far[i] * wc:
+                i -= 1
+            if i >= 0:                  # a far rule
+                _strip_on_element(j, e, ox, oy, gx, gy, sf[i], wf[i], nf[i], A, T, Nrm, L,
+                                  acc)
+            elif _strip_on_element(j, e, ox, oy, gx, gy, s, wt, s.size, A, T, Nrm, L,
+                                   acc) and dist < wc:    # only then can it overlap the patch
                 s0 = (S[j] - so + 0.5 * Ltot) % Ltot - 0.5 * Ltot
                 _patch_share(s0, L[j], wc, gx, gy, acc)
             lw = _linear_weight(dist, L[j])
@@ -269,8 +278,8 @@ def strip_element_forces_many_numba(boundary, origins, elements, w, p0, q0, grou
     _strips_loop(c(b.starts, float), c(b.ends, float), c(b.tangents, float),
                  c(b.normals, float), c(b.lengths, float), S,
                  c(origins, float).reshape(-1, 2), c(elements, np.int64), c(w, float),
-                 c(p0, float), c(q0, float), c(group, np.int64), _XG, _WG, _U6, _W6, _U4,
-                 _W4, FAR_PATCH[0], FAR_PATCH[1], out, mom)
+                 c(p0, float), c(q0, float), c(group, np.int64), _XG, _WG, _UF, _WF,
+                 np.array(FAR_NODES, np.int64), np.array(FAR_PATCH), out, mom)
     return out, mom
 
 
