@@ -21,7 +21,9 @@ on every element ``j`` is (:func:`pybsem.bem.loads.strip_element_forces`)
 where the straight run through element ``e`` ends), ``s0_j, s1_j`` the arc length of
 element ``j``'s ends from ``O``, ``lw_j`` the linear weights
 (:func:`pybsem.bem.loads.linear_weights`); ``F_j = M_j = 0`` on elements collinear with
-``e``. Here these are computed for every strip of every particle in one call:
+``e``. On elements at least ``FAR_PATCH`` half-widths from the patch the smooth integrand
+is integrated with a few Gauss-Chebyshev nodes instead (``FAR_NODES``; the same element
+forces to rounding). Here these are computed for every strip of every particle in one call:
 ``*_numba`` (one compiled loop over strips, elements and quadrature nodes) and
 ``*_numpy`` (the per-strip vectorised code, the reference); they agree to rounding.
 """
