@@ -46,7 +46,7 @@ void PairHistory::from_slots(NeighList *list, ContactHistory &slots)
       cur_off[e] = (int) start;
       for (int k = 0; k < used; k++) {
         const double *s = row + NV * k;
-        if (s[0] == partner) cur.push_back({s[3], (int) s[1], (int) s[2]});
+        if (s[0] == partner) cur.emplace_back(s[3], (int) s[1], (int) s[2]);
       }
       std::sort(cur.begin() + start, cur.end(), [](const Contact &a, const Contact &b) {
         return a.dir != b.dir ? a.dir < b.dir : a.code < b.code;

@@ -33,6 +33,8 @@ class PairHistory : protected Pointers {
     double xi;    // tangential displacement (m)
     int code;     // the first particle's vertex
     int dir;      // 0: the lower-id particle is the vertex owner, 1: the higher-id one
+    // built in place, field by field (not a temporary copied in as one 16-byte load)
+    Contact(double xi_, int code_, int dir_) : xi(xi_), code(code_), dir(dir_) {}
   };
 
   explicit PairHistory(LAMMPS *lmp) : Pointers(lmp) {}
@@ -45,7 +47,7 @@ class PairHistory : protected Pointers {
   const Contact &old_contact(int k) const { return cur[k]; }
   // entry e starts now (call for every entry, in order, and once more with e = nentry)
   void open(int e) { nxt_off[e] = (int) nxt.size(); }
-  void add(double xi, int code, int dir) { nxt.push_back({xi, code, dir}); }
+  void add(double xi, int code, int dir) { nxt.emplace_back(xi, code, dir); }
   // end of the evaluation: this one's contacts become the last ones
   void end();
   // write the contacts into both local atoms' slots (error->one if an atom has no free
