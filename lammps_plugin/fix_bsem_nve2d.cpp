@@ -51,7 +51,8 @@ void FixBsemNVE2D::half_kick(int i, double m, double *vi, double *omegai, const 
 }
 
 FixBsemNVE2D::FixBsemNVE2D(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr), warned(false)
+    Fix(lmp, narg, arg), alpha(0.0), gamma(0.0), dtv(0.0), dtf(0.0), fshape(nullptr), warned(false),
+    disp_req(MPI_REQUEST_NULL)
 {
   int iarg = 3;
   while (iarg < narg) {
@@ -153,40 +154,46 @@ void FixBsemNVE2D::initial_integrate(int)
       imax = i;
     }
   }
-  check_displacement(smax, imax);
+  start_displacement_check(smax, imax);
 }
 
 /* contact-model.md 6: two particles close by at most 2 s_max per step. 2 s_max > a_min/2:
    a warning once per run; 2 s_max > w_min/2: an error (they may pass through each other).
-   Collective: every rank calls it every step. */
-void FixBsemNVE2D::check_displacement(double smax_local, int imax)
+   Collective: every rank starts it in every initial_integrate() and finishes it in the
+   final_integrate() of the same step (serial runs finish it at once). */
+void FixBsemNVE2D::start_displacement_check(double smax_local, int imax)
 {
-  struct {
-    double value;
-    int rank;
-  } in, out;
-  in.value = (imax < 0) ? -1.0 : smax_local;    // -1: no integrated atom on this rank
-  in.rank = comm->me;
-  // the one reduction per step (serial runs skip it)
-  if (comm->nprocs > 1)
-    MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world);
-  else
-    out = in;
+  disp_in.value = (imax < 0) ? -1.0 : smax_local;    // -1: no integrated atom on this rank
+  disp_in.rank = comm->me;
+  disp_info[0] = disp_info[1] = disp_info[2] = disp_info[3] = 0.0;
+  if (imax >= 0) {
+    const double *vi = atom->v[imax];
+    disp_info[0] = (double) atom->tag[imax];
+    disp_info[1] = std::sqrt(vi[0] * vi[0] + vi[1] * vi[1]);
+    disp_info[2] = std::fabs(atom->omega[imax][2]);
+    disp_info[3] = atom->radius[imax];
+  }
+  if (comm->nprocs > 1) {
+    MPI_Iallreduce(&disp_in, &disp_out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, world, &disp_req);
+  } else {
+    disp_out = disp_in;
+    finish_displacement_check();
+  }
+}
+
+void FixBsemNVE2D::finish_displacement_check()
+{
+  if (disp_req != MPI_REQUEST_NULL) MPI_Wait(&disp_req, MPI_STATUS_IGNORE);
   const double amin = fshape->min_sphero_radius(), wmin = fshape->min_width();
-  const double s2 = 2.0 * out.value;
+  const double s2 = 2.0 * disp_out.value;
   const bool bad = s2 > 0.5 * wmin;
   if (!bad && (warned || !(s2 > 0.5 * amin))) return;
 
   // the particle: id, |v|, |omega|, r from its owner
   double info[4] = {0.0, 0.0, 0.0, 0.0};
-  if (comm->me == out.rank && imax >= 0) {
-    const double *vi = atom->v[imax];
-    info[0] = (double) atom->tag[imax];
-    info[1] = std::sqrt(vi[0] * vi[0] + vi[1] * vi[1]);
-    info[2] = std::fabs(atom->omega[imax][2]);
-    info[3] = atom->radius[imax];
-  }
-  if (comm->nprocs > 1) MPI_Bcast(info, 4, MPI_DOUBLE, out.rank, world);
+  if (comm->me == disp_out.rank)
+    for (int k = 0; k < 4; k++) info[k] = disp_info[k];
+  if (comm->nprocs > 1) MPI_Bcast(info, 4, MPI_DOUBLE, disp_out.rank, world);
   const double speed = info[1] + info[2] * info[3];    // |v| + |omega| r
   // the time steps that keep 2 (|v| + |omega| r) dt below w_min/2 and a_min/2
   const double dt_err = (speed > 0.0) ? 0.25 * wmin / speed : 0.0;
@@ -198,7 +205,7 @@ void FixBsemNVE2D::check_displacement(double smax_local, int imax)
                "particles close by 2 s = {:.6g} m > w_min/2 = {:.6g} m per step and can pass "
                "through each other (w_min the narrowest particle width); reduce the timestep "
                "below {:.6g} s (below {:.6g} s for overlaps under a_min)",
-               (long long) info[0], out.value, update->ntimestep, info[1], info[2], info[3],
+               (long long) info[0], disp_out.value, update->ntimestep, info[1], info[2], info[3],
                update->dt, s2, 0.5 * wmin, dt_err, dt_warn);
   warned = true;
   if (comm->me == 0)
@@ -207,12 +214,14 @@ void FixBsemNVE2D::check_displacement(double smax_local, int imax)
                    "{:.6g} m/s, |omega| = {:.6g} rad/s, dt = {:.6g} s): 2 s = {:.6g} m > a_min/2 "
                    "= {:.6g} m, so a collision may overlap by more than the sphero-radius; "
                    "reduce the timestep below {:.6g} s (warned once per run)",
-                   (long long) info[0], out.value, update->ntimestep, info[1], info[2],
+                   (long long) info[0], disp_out.value, update->ntimestep, info[1], info[2],
                    update->dt, s2, 0.5 * amin, dt_warn);
 }
 
 void FixBsemNVE2D::final_integrate()
 {
+  // the displacement check started after this step's drift
+  if (disp_req != MPI_REQUEST_NULL) finish_displacement_check();
   double **v = atom->v, **f = atom->f;
   double **omega = atom->omega, **torque = atom->torque;
   double *rmass = atom->rmass;

@@ -6,8 +6,11 @@
    velocity before each half-kick, applied inside the update (atom->f and atom->torque are
    not changed). vz, omega_x, omega_y are set to zero.
    After the drift, the per-step displacement check of contact-model.md 6: s_max = max_i
-   (|v_i| + |omega_i| r_i) dt over all ranks (one MPI_Allreduce of a (double, int) pair per
-   step); a warning once per run if 2 s_max > a_min / 2, an error if 2 s_max > w_min / 2. */
+   (|v_i| + |omega_i| r_i) dt over all ranks; a warning once per run if 2 s_max > a_min / 2,
+   an error if 2 s_max > w_min / 2. On several ranks the reduction (MPI_Iallreduce of a
+   (double, int) pair) is started after the drift and completed at the start of
+   final_integrate(), so that it overlaps the force computation instead of adding a
+   synchronisation; the check, and its message, are those of the same step. */
 #ifdef FIX_CLASS
 // clang-format off
 FixStyle(bsem/nve2d,FixBsemNVE2D);
@@ -40,7 +43,17 @@ class FixBsemNVE2D : public Fix {
   double dtv, dtf;
   FixBsemShape *fshape;
   bool warned;    // the displacement warning of this run was given
-  void check_displacement(double smax_local, int imax);
+  // the displacement check (contact-model.md 6): this rank's largest step and its
+  // particle's id, |v|, |omega|, r (taken at the drift: atoms may be reordered before the
+  // reduction completes); the reduction in flight on several ranks
+  struct DoubleInt {
+    double value;
+    int rank;
+  } disp_in, disp_out;
+  double disp_info[4];
+  MPI_Request disp_req;
+  void start_displacement_check(double smax_local, int imax);
+  void finish_displacement_check();
   void half_kick(int i, double m, double *vi, double *omegai, const double *fi, double tau) const;
 };
 
