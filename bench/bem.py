@@ -8,9 +8,15 @@
   from-scratch solve per particle (the paper's way: assemble, factorise, solve one load,
   interior integrals at the points),
 - the floating point rate of the dense parts (LU, triangular solves, Sm @ XP) as a fraction
-  of numpy's matmul on the same machine and thread count.
+  of numpy's matmul on the same machine and thread count,
+- ``--load-models``: CPU time per particle of the three load models (paper, point, hertz)
+  side by side in one run, on the batched path: a 1265-point octagon particle with 4
+  contacts, and (``--dumps``) the particles of contact dumps through the stress command's
+  per-shape operator (its 41 x 41 grid).
 
     OMP_NUM_THREADS=1 python bench/bem.py [--quick] [-o bench/results/bem.json]
+    OMP_NUM_THREADS=1 python bench/bem.py --load-models [--dumps D.dump ...]
+                                          [-o bench/results/bem_load_models.json]
 
 Run from the repository root (or with pybsem on PYTHONPATH). CPU times are
 time.perf_counter wall times, median of repeats.
@@ -76,6 +82,106 @@ def contacts():
     at = h * np.c_[np.cos(ang), np.sin(ang)]
     f = -1e4 * np.c_[np.cos(ang), np.sin(ang)]            # compressive, balanced
     return f, at, ["passive"] * 4
+
+
+def contacts_with_friction(ratio=0.2):
+    """:func:`contacts` with tangential parts ``ratio`` of the normal ones (partial slip
+    at mu = 0.5: two Mindlin strips each), signs alternating so that force and moment
+    stay balanced."""
+    f, at, roles = contacts()
+    t = np.c_[-f[:, 1], f[:, 0]] * (ratio * np.array([1.0, -1.0, 1.0, -1.0]))[:, None]
+    return f + t, at, roles
+
+
+def cpu_min(f, repeats):
+    """The smallest CPU time (time.process_time) of ``repeats`` calls: on shared cores the
+    load only adds."""
+    ts = []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        f()
+        ts.append(time.process_time() - t0)
+    return min(ts)
+
+
+MODELS = ("paper", "point", "hertz")
+
+
+def load_model_particle(m, k, repeats, element_length=None):
+    """Per particle CPU time of each load model on the batched path (one ``stress_many``
+    for k particles of 4 contacts, forces scaled 0.5-2x so that the patches differ) and
+    of one ``stress`` call, at the same m points of the octagon (the paper rule's trusted
+    points)."""
+    shape = octagon()
+    f, at, roles = contacts_with_friction()
+    scale = np.linspace(0.5, 2.0, k)
+    F = np.concatenate([f * c for c in scale])
+    AT = np.tile(at, (k, 1))
+    part = np.repeat(np.arange(k), len(f))
+    P = None
+    out = {}
+    for model in MODELS:
+        s = pybsem.StressSolver(shape, element_length=element_length, load_model=model,
+                                warn_imbalance=None)
+        P = grid_points(s, m) if P is None else P
+        s.operator(P)
+        kw = dict(forces=F, at=AT, roles=roles * k, particle=part, n_particles=k)
+        s.stress_many(P, **kw)                      # warm: operator and tables cached
+        s.stress(P, forces=f, at=at, roles=roles)
+        tb = cpu_min(lambda: s.stress_many(P, **kw), repeats)
+        ts = cpu_min(lambda: s.stress(P, forces=f, at=at, roles=roles), repeats)
+        out[model] = dict(elements=s.n_elements, batched_per_particle_s=tb / k,
+                          single_call_s=ts)
+    return dict(points=len(P), contacts=len(f), batch_k=k, models=out)
+
+
+def load_model_dump(path, repeats):
+    """Per particle CPU time of each load model on the stress command's batched path
+    (``ShapeOperator.stress_batch`` of every particle of the dump's first shape)."""
+    from pybsem.dump import read_dump
+    from pybsem.stress_operator import ShapeOperator
+    d = read_dump(path)
+    th = float(d.material.get("thickness", 1.0))
+    ids = [int(i) for i in d.particles["id"]]
+    shape = d.shape_of(ids[0])
+    pids = [i for i in ids if d.shape_of(i).name == shape.name]
+    ncont = int(sum(len(d.local_frame(i)) for i in pids))
+    out = {}
+    for model in MODELS:
+        op = ShapeOperator(shape, shear_modulus=2e9, poisson=0.2, load_model=model)
+        op.prepare()
+        op.stress_batch(d, pids, th)                # warm
+        tb = cpu_min(lambda: op.stress_batch(d, pids, th), repeats)
+        out[model] = dict(elements=op.n_elements, batched_per_particle_s=tb / len(pids))
+    return dict(dump=os.path.basename(path), shape=shape.name, particles=len(pids),
+                contacts=ncont, points=int(op.points.shape[0]), models=out)
+
+
+def load_models_main(a):
+    """``--load-models``: the three load models side by side (module docstring)."""
+    load0, t0 = os.getloadavg(), time.time()
+    rep = 3 if a.quick else 7
+    res = dict(kind="bem_load_models",
+               started=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t0)),
+               threads=os.environ.get("OMP_NUM_THREADS", "default"), load_start=load0,
+               timer="process_time, the smallest of %d calls" % rep)
+    res["particle"] = load_model_particle(1265, 64 if a.quick else 256, rep)
+    res["packings"] = [load_model_dump(p, rep) for p in (a.dumps or [])]
+    res["load_end"] = os.getloadavg()
+    res["elapsed_s"] = time.time() - t0
+    for row in [res["particle"]] + res["packings"]:
+        ms = row["models"]
+        pap = ms["paper"]["batched_per_particle_s"]
+        name = row.get("shape", "octagon, 4 contacts")
+        print(f"{name} ({row['points']} points): per particle, batched: " + ", ".join(
+            f"{m} {ms[m]['batched_per_particle_s'] * 1e6:.0f} us "
+            f"({ms[m]['batched_per_particle_s'] / pap:.2g}x paper)" for m in MODELS),
+            flush=True)
+    out = a.output if a.output_given else os.path.join(HERE, "results",
+                                                       "bem_load_models.json")
+    with open(out, "w") as fh:
+        json.dump(res, fh, indent=1)
+    print(f"wrote {out} (load {load0[0]:.1f} -> {res['load_end'][0]:.1f})")
 
 
 def matmul_rate(n, repeats):
@@ -230,7 +336,16 @@ def main(argv=None):
     ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "bem.json"))
     ap.add_argument("--merge", nargs="+", metavar="JSON",
                     help="only pool these result files into --output (smallest times)")
+    ap.add_argument("--load-models", action="store_true",
+                    help="only the per-particle cost of the paper, point and hertz models")
+    ap.add_argument("--dumps", nargs="+", metavar="DUMP",
+                    help="with --load-models: contact dumps timed through the stress "
+                         "command's operator")
     a = ap.parse_args(argv)
+    a.output_given = "-o" in (argv or sys.argv) or "--output" in (argv or sys.argv)
+    if a.load_models:
+        load_models_main(a)
+        return
     if a.merge:
         merge(a.merge, a.output)
         return
