@@ -71,6 +71,8 @@ class Plan:
     min_diameter: float = 0.015          # m: the comminution limit (0.375 grain diameters)
     max_cycles: int = 2
     seed: int = 7
+    restart_every: int = 1               # packing runs: a restart after every cycle, so a
+                                         # stopped run resumes (run_one) where it stopped
 
     def forces(self, nx):
         """Bar forces F = sigma W t of the programme for a scene nx wide (t = 1 m)."""
@@ -113,7 +115,8 @@ def crush_runs(plan: Plan):
         return ([str(INPUT), "--var", "nx", str(nx), "--var", "nlayer", str(nlayer),
                  "--var", "shapes", str(SHAPES), "--criterion", criterion, "--seed",
                  str(plan.seed), "--min-diameter", repr(plan.min_diameter), "--max-cycles",
-                 str(plan.max_cycles), "--levels"] + [repr(f) for f in plan.forces(nx)] + weib)
+                 str(plan.max_cycles), "--restart-every", str(plan.restart_every),
+                 "--levels"] + [repr(f) for f in plan.forces(nx)] + weib)
 
     runs.append(("compression", packing(*plan.scene, plan.criterion), plan.ranks))
     for c in CRITERIA:
@@ -131,42 +134,67 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
+def _mpi(cmd, ranks):
+    if ranks == 1:
+        return cmd
+    # the mpiexec beside this Python (the MPI that mpi4py was built with), else PATH's
+    near = Path(sys.executable).parent / "mpiexec"
+    return [str(near) if near.exists() else "mpiexec", "-n", str(ranks)] + cmd
+
+
 def run_one(name, args, ranks, runs_dir: Path, rerun=False, say=print):
     """Run ``python -m pybsem.crush ARGS --out runs_dir/name`` unless its run.json records
-    the same command and a success; returns the run.json dict."""
+    the same command and a success; returns the run.json dict. A run of the same command
+    that stopped (killed, or failed) after writing a restart (``--restart-every``) is
+    continued with ``--resume`` (unless ``rerun``); run.json then keeps every part (start,
+    end, wall, CPU), its start is the first part's, its wall and CPU times the sums."""
     out = runs_dir / name
-    cmd = [sys.executable, "-m", "pybsem.crush"] + args + ["--out", str(out), "--quiet"]
-    if ranks > 1:
-        # the mpiexec beside this Python (the MPI that mpi4py was built with), else PATH's
-        near = Path(sys.executable).parent / "mpiexec"
-        cmd = [str(near) if near.exists() else "mpiexec", "-n", str(ranks)] + cmd
+    cmd = _mpi([sys.executable, "-m", "pybsem.crush"] + args + ["--out", str(out), "--quiet"],
+               ranks)
     record = out / "run.json"
-    if record.exists() and not rerun:
-        old = json.loads(record.read_text())
-        if old.get("command") == cmd[cmd.index("-m"):] and old.get("returncode") == 0:
-            say(f"{name}: kept (run at {old['start']}, commit {old['commit'][:7]})")
-            return old
+    old = json.loads(record.read_text()) if record.exists() and not rerun else None
+    same = old is not None and old.get("command") == cmd[cmd.index("-m"):]
+    if same and old.get("returncode") == 0:
+        say(f"{name}: kept (run at {old['start']}, commit {old['commit'][:7]})")
+        return old
+    resume = same and (out / "restart" / "state.json").is_file()
     out.mkdir(parents=True, exist_ok=True)
     head, changed = commit_of()
     start = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     t0 = time.perf_counter()
-    say(f"{name}: running ({ranks} rank{'s' if ranks > 1 else ''}) ...")
-    info = {"name": name, "command": cmd[cmd.index("-m"):], "ranks": ranks, "commit": head,
-            "dirty": bool(changed), "changed": changed, "start": start, "end": None, "wall_s": None, "returncode": None,
+    say(f"{name}: {'resuming' if resume else 'running'} ({ranks} rank{'s' if ranks > 1 else ''}) ...")
+    part = {"commit": head, "dirty": bool(changed), "changed": changed, "start": start,
+            "end": None, "wall_s": None, "cpu_s_per_rank": None, "returncode": None,
             "load_average": os.getloadavg()[0]}
+    parts = (old.get("parts") or [_as_part(old)]) if resume else []
+    info = {"name": name, "command": cmd[cmd.index("-m"):], "ranks": ranks, **part,
+            "start": parts[0]["start"] if parts else start, "parts": parts + [part]}
     # written first too: a run stopped from outside keeps its commit and start
     atomic_write_text(record, json.dumps(info, indent=2) + "\n")
+    run = _mpi([sys.executable, "-m", "pybsem.crush", "--resume", str(out), "--quiet"],
+               ranks) if resume else cmd
     cpu0 = _children_cpu()
-    with open(out / "stderr.txt", "w") as err:
-        rc = subprocess.call(cmd, stdout=subprocess.DEVNULL, stderr=err, cwd=REPO)
-    info.update(end=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+    with open(out / "stderr.txt", "a" if resume else "w") as err:
+        rc = subprocess.call(run, stdout=subprocess.DEVNULL, stderr=err, cwd=REPO)
+    part.update(end=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                 wall_s=time.perf_counter() - t0, returncode=rc,
                 cpu_s_per_rank=(_children_cpu() - cpu0) / ranks,
-                load_average=max(info["load_average"], os.getloadavg()[0]))
+                load_average=max(part["load_average"], os.getloadavg()[0]))
+    done = info["parts"]
+    info.update(end=part["end"], returncode=rc, load_average=max(p["load_average"] for p in done),
+                wall_s=sum(p["wall_s"] or 0.0 for p in done),
+                cpu_s_per_rank=sum(p["cpu_s_per_rank"] or 0.0 for p in done))
     atomic_write_text(record, json.dumps(info, indent=2) + "\n")
     state = "done" if rc == 0 else f"FAILED (exit {rc}, see {out / 'stderr.txt'})"
-    say(f"{name}: {state} in {info['wall_s']:.0f} s")
+    say(f"{name}: {state} in {part['wall_s']:.0f} s")
     return info
+
+
+def _as_part(rec):
+    """The part of a run record written before parts were kept (its own times)."""
+    keys = ("commit", "dirty", "changed", "start", "end", "wall_s", "cpu_s_per_rank",
+            "returncode", "load_average")
+    return {k: rec.get(k) for k in keys}
 
 
 def _parser():
