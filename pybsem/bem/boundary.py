@@ -93,6 +93,8 @@ class Boundary:
         self.edge_ends = edge_ends
         self.shape = shape
         self.n_elements = n
+        #: the circle of each element (:func:`pybsem.bem.arcs.element_arcs`, computed there)
+        self.arcs = None
         # a length scale for tolerances and conditioning
         self.size = float(np.max(np.hypot(self.nodes[:, 0], self.nodes[:, 1])))
 

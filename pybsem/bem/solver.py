@@ -396,13 +396,10 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks, Displacemen
         q = self.evaluation_points(p)
         for s in range(0, ok.size, chunk):
             idx = ok[s:s + chunk]
-            Dm, Sm, *Dm1 = assembly.interior_operators(self.boundary, q[idx],
-                                                       self.nu_kernel, self.shear_modulus,
-                                                       self.scheme, self.backend, lin)
             rows = (3 * idx[:, None] + np.arange(3)[None, :]).reshape(-1)
-            if lin:     # the linear modes, balanced with the mean tractions
-                K1[rows] = Dm1[0] - (Dm @ self._bal[0]) @ self._W1 - Sm @ self._XP1
-            K[rows] = regularise.apply_balancing(Dm, self._bal) - Sm @ self._XP
+            K[rows], K1_rows = self._stress_operators(q[idx])
+            if lin:
+                K1[rows] = K1_rows
         self._ops[key] = K
         while len(self._ops) > self.cache_size:
             self._ops.popitem(last=False)
@@ -411,6 +408,18 @@ class StressSolver(contact_models.ContactModelMethods, MemoryChecks, Displacemen
             while len(self._ops1) > self.cache_size:
                 self._ops1.popitem(last=False)
         return K
+
+    def _stress_operators(self, q):
+        """Stress operators (3m, 2N) at evaluation points ``q`` inside the BEM boundary,
+        not cached: of the mean tractions (balanced) and, with the linear traction modes
+        (``point``, ``hertz``), of those (balanced with the means; else None)."""
+        Dm, Sm, *Dm1 = assembly.interior_operators(self.boundary, q, self.nu_kernel,
+                                                   self.shear_modulus, self.scheme,
+                                                   self.backend, self._linear)
+        K = regularise.apply_balancing(Dm, self._bal) - Sm @ self._XP
+        if not self._linear:
+            return K, None
+        return K, Dm1[0] - (Dm @ self._bal[0]) @ self._W1 - Sm @ self._XP1
 
     def clear_cache(self):
         """Forget the cached stress and displacement operators."""
