@@ -15,6 +15,7 @@ import pytest
 
 import pybsem
 from pybsem.bem.solver import OutsideWarning
+from pybsem.validate.oracles import diametral_point_loads
 
 SIG0 = np.array([2e6, -1e6, 7e5])
 
@@ -81,18 +82,101 @@ def test_disk_boundary_stress_equals_the_closed_form():
         p = (R - depth) * e_r
         sig = s.stress(p, forces=[[0, -P], [0, P]], at=[[0, R], [0, -R]], roles="disk",
                        outside="raise")
-        # the closed form where the stress is evaluated (on the polygon for depth 0)
-        x, y = s.evaluation_points(p).T
-        r1 = x ** 2 + (R - y) ** 2
-        r2 = x ** 2 + (R + y) ** 2
-        ex = np.c_[-(2 * P / np.pi) * (x ** 2 * (R - y) / r1 ** 2 + x ** 2 * (R + y) / r2 ** 2
-                                       - 1 / (2 * R)),
-                   -(2 * P / np.pi) * ((R - y) ** 3 / r1 ** 2 + (R + y) ** 3 / r2 ** 2
-                                       - 1 / (2 * R)),
-                   (2 * P / np.pi) * (x * (R - y) ** 2 / r1 ** 2 - x * (R + y) ** 2 / r2 ** 2)]
-        assert np.abs(sig - ex).max() < 2e-3 * scale, depth
+        # the closed form at the points themselves (on the true circle for depth 0: the
+        # Flamant fields there, the remainder on the chords); measured 1.4e-4 at depth 0
+        # (it was 0.12 when the points were moved onto the chords), 2e-6 below
+        assert np.abs(sig - diametral_point_loads(p, P, R)).max() < 5e-4 * scale, depth
         if depth == 0.0:
             # traction-free: sigma . e_r = 0 on the boundary away from the loads
             tr = np.c_[sig[:, 0] * e_r[:, 0] + sig[:, 2] * e_r[:, 1],
                        sig[:, 2] * e_r[:, 0] + sig[:, 1] * e_r[:, 1]]
-            assert np.abs(tr).max() < 2e-3 * scale
+            assert np.abs(tr).max() < 5e-4 * scale
+
+
+@pytest.mark.parametrize("rotation", [0.0, np.pi / 2], ids=["between-nodes", "at-nodes"])
+def test_disk_point_forces_under_the_contact_against_the_closed_form(rotation):
+    """Loads at chord midpoints (126 elements, rotation 0: 90 deg is mid-element), where
+    the chord lies a sagitta (6.2 um) inside the circle, and at nodes. The forces act on
+    the true circle: before (origin on the chord) the error 0.1 / 0.5 / 1 mm under a
+    mid-element load was 27 / 1.0 / 0.25 of P / (pi R); measured now 1.4e-5 / 3.2e-6 /
+    2.0e-6 (at nodes 1.6e-5 / 2.5e-6 / 2.0e-6, on the boundary 2.6e-5 and 1.4e-4)."""
+    R, P = 0.02, 2.5e4
+    s = pybsem.StressSolver(pybsem.Disk(R, 126, rotation=rotation), load_model="point")
+    ang = np.pi / 2 + np.array([0.0, 3e-4, -7e-4, 1e-3, 2e-3, -2e-3, 5e-3, 0.25]) / R
+    scale = P / (np.pi * R)
+    for depth in (1e-7, 1e-4, 5e-4, 1e-3, 2e-3, 5e-3):
+        p = (R - depth) * np.c_[np.cos(ang), np.sin(ang)]
+        if depth < 1e-6:
+            p = p[3:]                   # on the boundary: 1 mm or more from the load
+        sig = s.stress(p, forces=[[0, -P], [0, P]], at=[[0, R], [0, -R]], roles="disk",
+                       outside="raise")
+        err = np.abs(sig - diametral_point_loads(p, P, R)).max() / scale
+        assert err < (5e-4 if depth < 1e-6 else 1e-4), depth
+
+
+def test_disk_with_two_load_pairs_against_the_closed_form():
+    """The disk_four case of the contact study (pairs of P and 0.6 P, 70 deg apart): the
+    superposition of two rotated diametral closed forms, at the study's own 1 mm
+    elements, 0.5-2 mm below the contacts (15 % of S there before the forces were put on
+    the circle) and on the boundary."""
+    from pybsem.validate import contact_cases as cc
+    from pybsem.validate.oracles import rotated_diametral_point_loads
+
+    case = cc.make_case("disk_four")
+    R, P = cc.DISK_RADIUS, cc.LOAD
+    s = pybsem.StressSolver(case.shape, element_length=1e-3, load_model="point")
+    pts, band, depth = cc.sample_points(case)
+    pts = pts[band != "deep"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sig = s.stress(pts, forces=case.forces, at=case.points, roles=case.roles)
+    ex = rotated_diametral_point_loads(pts, P, R, 0.0) + \
+        rotated_diametral_point_loads(pts, 0.6 * P, R, np.radians(20 - 90))
+    S = 2.63e6                          # the study's normaliser (the FEM's deep peak)
+    # measured 1.1e-5 of S at most (0.5-2 mm and boundary bands)
+    assert np.abs(sig - ex).max() < 1e-4 * S
+
+
+def test_arc_remainder_closed_form_and_its_resultant():
+    """The remainder of a point force on a circle, ``(F . e) e / (pi rho)`` on the same
+    circle (pybsem.bem.arcs), equals the Flamant traction ``(2/pi)(F.x)(x.n) x / r^4``
+    integrated with the graded rule, and it carries the force and its moment (on the circle
+    the Flamant field alone leaves exactly -F on the rest of the boundary)."""
+    from pybsem.bem import arcs
+
+    R = 0.02
+    b = pybsem.StressSolver(pybsem.Disk(R, 64), load_model="point").boundary
+    al = 1.234
+    src = R * np.array([[math.cos(al), math.sin(al)]] * 2)
+    F = np.array([[3.0, -2.0], [-1.0, 5.0]])
+    same, ms = arcs.arc_element_forces(b, src, F, np.zeros(2, np.int64))
+    gen, mg = arcs.arc_element_forces(b, src, F, np.full(2, -1))
+    # the general rule, graded towards the closest point, off the source's own element
+    # (on it x . n = r^2 / (2 rho) is lost to rounding next to the source)
+    k = int(al / (2 * math.pi / 64))
+    off = np.arange(64) != k
+    assert np.abs(same - gen)[:, off].max() < 1e-10 * np.abs(same).max()
+    assert np.abs(ms - mg)[:, off].max() < 1e-10 * np.abs(same).max()
+    assert np.allclose(same.sum(1), F, rtol=0, atol=1e-12 * np.abs(F).max())
+    # moment about the centre: int y x t ds = O x F; with the element means at the
+    # chords' midpoints and the first moments the chords carry it to O(dphi^2)
+    arcs_ = arcs.element_arcs(b)
+    assert arcs_.radius.min() == R and np.allclose(arcs_.span, 2 * math.pi / 64)
+
+
+def test_contacts_are_placed_on_the_circle():
+    from pybsem.bem import arcs
+
+    R = 0.02
+    s = pybsem.StressSolver(pybsem.Disk(R, 126), load_model="point")
+    b = s.boundary
+    from pybsem.bem.loads import place_contacts
+    d = np.array([[0.0, 1.0], [math.cos(0.3), math.sin(0.3)]])
+    at = (R - 1e-5) * d                      # inside the overlap, on the line of action
+    f = -1e3 * d
+    o, e, xi, moved = place_contacts(b, f, at)
+    assert np.hypot(*o[0]) < R - 6e-6        # 90 deg: mid-chord, the sagitta inside
+    o2, e2, xi2 = arcs.arc_placement(b, o, e, xi, moved, f, at)
+    assert np.allclose(o2, R * d, rtol=0, atol=1e-15)
+    beta = arcs.element_arcs(b).start[e2] + xi2 * arcs.element_arcs(b).span[e2]
+    assert np.allclose(np.c_[np.cos(beta), np.sin(beta)], d, atol=1e-14)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import coupling, halfplane, imbalance, loads, regularise
+from . import arcs, coupling, halfplane, imbalance, loads, regularise
 from .patches import hertz_strip_arrays, strip_element_forces_many
 from .boundary import _as_points
 
@@ -234,8 +234,10 @@ class ContactModelMethods:
     def _contact_set(self, f, q, pid, k, roles, vertices, edges):
         if roles is not None:
             coupling.parse_roles(roles, f.shape[0], vertices, edges)      # validation
-        return ContactLoads(self.boundary, f / self.thickness, q, pid, k,
-                                           self.backend)
+        cl = ContactLoads(self.boundary, f / self.thickness, q, pid, k, self.backend)
+        if self.load_model == "point":      # on the true arcs, not their chords
+            arcs.place_on_arcs(self.boundary, cl)
+        return cl
 
     def _hertz_args(self, R_star, mu):
         Rs = self.R_star if R_star is None else np.asarray(R_star, float)
@@ -252,9 +254,9 @@ class ContactModelMethods:
         data up to the remainder's discretisation; ``contact_*``: of the data)."""
         cl = self._contact_set(f, q, pid, k, roles, vertices, edges)
         x = self._cached_evaluation_points(p, key)
-        if self.load_model == "point":
-            sigma, Ts = point_stress(cl, x, self._remainder_operator(p, key),
-                                                    self.n_elements, self.backend)
+        if self.load_model == "point":      # the Flamant fields at the given points
+            sigma, Ts = point_stress(cl, p, self._remainder_operator(p, key),
+                                     self.n_elements, self.backend)
             v = np.asarray(Ts @ self._table_E.T)
         else:
             Rs, mu_ = self._hertz_args(R_star, mu)
@@ -288,7 +290,7 @@ class ContactModelMethods:
 
     def _remainder_table(self):
         if self._table is None:
-            self._table = loads.remainder_table(self.boundary, self.backend)
+            self._table = arcs.remainder_table(self)        # loads' on straight edges
             self._table_E = self._E_linear() @ self._table
         return self._table
 
