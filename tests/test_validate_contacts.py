@@ -218,22 +218,32 @@ def _fem_rows(case, floor):
 
 
 def test_report_targets_verdicts():
-    """The page's pass/fail: deep and 2-5 mm at 1 mm, and the cut of the deep error per
-    halving, unmeasurable (and then not held against the case) near the FEM's accuracy."""
+    """The page's pass/fail: deep and 2-5 mm at 1 mm, and the cut of the deep error from 1 to
+    0.5 mm: against the FEM where the 0.5 mm error is above 3x the FEM's accuracy, else
+    against the finer BEM (the self-convergence rows), else not measurable."""
     from pybsem.validate.contacts_report import targets
 
-    bem, fem = [], []
-    for case, deep, mid in (("good", (2e-4, 5e-5, 1.5e-5), 5e-3),     # 4x, 3.3x: met
-                            ("slow", (2e-4, 9e-5, 4e-5), 5e-3),       # 2.2x: not met
-                            ("floor", (2e-5, 1.5e-5, 1.4e-5), 5e-3),  # at the FEM's 1e-5
-                            ("shallow", (2e-4, 5e-5, 1e-5), 2e-2)):   # 2-5 mm 2 %: not met
-        for h, d in zip((1e-3, 5e-4, 2.5e-4), deep):
+    bem, fem, own = [], [], []
+    for case, deep, mid, self_ in (
+            ("good", (8e-4, 2e-4, 5e-5, 1.5e-5), 5e-3, None),       # 4x: met
+            ("slow", (4e-4, 2e-4, 9e-5, 4e-5), 5e-3, None),         # 2.2x: not met
+            ("floor", (1.6e-4, 4e-5, 1.5e-5, 1.4e-5), 5e-3,         # at the FEM's 1e-5:
+             (1.6e-4, 4e-5, 1e-5, 2.5e-6)),                         # 4x against itself
+            ("nothing", (8e-5, 2e-5, 1.5e-5, 1.4e-5), 5e-3, None),  # not measurable
+            ("shallow", (8e-4, 2e-4, 5e-5, 1e-5), 2e-2, None)):     # 2-5 mm 2 %: not met
+        for h, d in zip((2e-3, 1e-3, 5e-4, 2.5e-4), deep):
             bem.append(_bem_row(case, "point", h, "deep", d))
         bem.append(_bem_row(case, "point", 1e-3, "2-5mm", mid))
         fem += _fem_rows(case, 1e-5)
-    got = {r[0]: r for r in targets(bem, fem, "point")}
-    assert got["good"][3] == pytest.approx(4.0) and got["good"][4] == pytest.approx(5 / 1.5)
+        for h, d in zip((2e-3, 1e-3, 5e-4, 2.5e-4), self_ or ()):
+            own.append(_bem_row(case, "point", h, "deep", d))
+    got = {r[0]: r for r in targets(bem, fem, "point", own)}
+    assert got["good"][3] == pytest.approx(4.0) and got["good"][4] == pytest.approx(4.0)
     assert got["good"][-1] == "met"
     assert got["slow"][-1] == "not met"
-    assert got["floor"][-1].startswith("met (") and got["floor"][5] == 1e-5
+    f = got["floor"]
+    assert math.isnan(f[4]) and f[5] == 1e-5 and f[7] == pytest.approx(4.0)
+    assert f[3] == pytest.approx(4.0)          # 2 -> 1 mm: 4e-5 is above 3x the floor
+    assert f[-1].startswith("met (cut 1 -> 0.5 mm against the finer BEM")
+    assert got["nothing"][-1].startswith("deep and 2-5 mm met; the cut is not measurable")
     assert got["shallow"][-1] == "not met"

@@ -15,15 +15,20 @@
 
 Errors: at each sample point the largest component of the stress difference, over the
 normaliser ``S`` = the largest principal stress magnitude of the reference over the deep
-band (>= 5 mm); per band the maximum and the root mean square over the band's points. Times:
-the solver set-up (per shape); one particle on the batched path (``stress_many`` for
-:data:`BATCH_K` particles with the case's contacts, over k: the fastest of 25 calls, 3 for
-hertz, with the load average), and one ``stress`` call with the cached point operator (the
-median of 7).
+band (>= 5 mm); per band the maximum and the root mean square over the band's points. Times,
+in CPU seconds of this process (``time.process_time``; run with one BLAS thread,
+``OMP_NUM_THREADS=1``, or a waiting second thread is counted too): the solver set-up (per
+shape); one particle on the batched path (``stress_many`` for :data:`BATCH_K` particles with
+the case's contacts, over k: the fastest of 25 calls, 3 for hertz, with the load average),
+and one ``stress`` call with the cached point operator (the median of 7).
+
+3. the BEM (``point``, quadratic) against itself at :data:`SELF_LENGTH`: the convergence
+   rate where the error at the study's lengths is below the FEM's own accuracy.
 
 Outputs: ``OUT/figures/validation_contacts.csv`` (BEM errors),
-``validation_contacts_fem.csv`` (FEM convergence), ``validation_contacts_hertz.csv``
-(Hertz axis check), and ``validation_contacts_*.png``.
+``validation_contacts_fem.csv`` (FEM convergence), ``validation_contacts_self.csv`` (the
+BEM against its finer self), ``validation_contacts_hertz.csv`` (Hertz axis check), and
+``validation_contacts_*.png``.
 """
 
 from __future__ import annotations
@@ -40,8 +45,8 @@ from .._files import atomic_output
 from . import contact_cases as cc
 from .fem_contacts import ContactFEM, Patch, hertz_half_width, patch_effect
 
-__all__ = ["LEVELS", "POINT_HALF_WIDTH", "MODELS", "reference", "bem_rows", "run",
-           "band_errors", "hertz_axis", "paper_load_patches"]
+__all__ = ["LEVELS", "POINT_HALF_WIDTH", "MODELS", "reference", "bem_rows", "self_rows",
+           "run", "band_errors", "hertz_axis", "paper_load_patches"]
 
 #: FEM mesh ladder (far element size h in m, grading around the loads), coarse to fine
 LEVELS = ((4e-3, 0.4), (2.8e-3, 0.28), (2e-3, 0.2), (1.4e-3, 0.14))
@@ -50,7 +55,12 @@ QUICK_LEVELS = ((4e-3, 0.4), (2.8e-3, 0.28))
 POINT_HALF_WIDTH = 5e-6
 MODELS = ("paper", "point", "hertz")
 SCHEMES = ("quadratic", "constant")
-LENGTHS = (1e-3, 5e-4, 2.5e-4)
+#: element lengths of the study: the default 1 mm, two halvings, and two coarser ones (at
+#: 1 mm the polygon cases' deep error is at the FEM's own accuracy: the cut per halving is
+#: measured against the FEM from 4 and 2 mm, and against :data:`SELF_LENGTH`)
+LENGTHS = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)
+#: element length of the BEM self-reference (``point``, quadratic) of the convergence rate
+SELF_LENGTH = 1.25e-4
 #: particles per batched call of the timing (:func:`batched_time`), per load model (a hertz
 #: particle costs ~50x a point one)
 BATCH_K = {"paper": 64, "point": 64, "hertz": 16}
@@ -61,6 +71,8 @@ BEM_FIELDS = ["case", "model", "reference", "scheme", "element_length", "n_eleme
               "load", "normaliser", "imbalance_moment"]
 FEM_FIELDS = ["case", "loads", "h", "grading", "ndof", "n_elements", "t_total", "band",
               "diff_max", "imbalance_force", "imbalance_moment", "reaction"]
+SELF_FIELDS = ["case", "model", "scheme", "element_length", "reference_length", "band",
+               "n_points", "err_max", "err_rms", "normaliser", "t_reference"]
 HERTZ_FIELDS = ["method", "element_length", "b", "p0_exact", "p0", "p0_err", "tau_max",
                 "z_tau_max_over_b", "tau_err", "z_err", "profile_err"]
 #: maximum of tau_1 / p0 on the Hertz axis and its depth / b: the maximum of
@@ -131,10 +143,10 @@ def reference(case, loads, points, band, levels=LEVELS, log=print):
     patches = fem_patches(case, loads)
     sig, fems = [], []
     for h, g in levels:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         f = ContactFEM(case.outline, patches, h=h, grading=g, shear_modulus=G, poisson=NU)
         sig.append(f.run(points))
-        fems.append((f, time.perf_counter() - t0))
+        fems.append((f, time.process_time() - t0))
         log(f"  fem {case.name} {loads}: h={h * 1e3:.2g} mm grading={g:g} ndof={f.ndof} "
             f"({fems[-1][1]:.1f} s)")
     ref = sig[-1]
@@ -182,33 +194,36 @@ def batched_time(solver, case, model, points, repeats, k=None):
     solver.stress_many(points, **kw)                  # warm: the operator is cached already
     ts = []
     for _ in range(repeats):
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         solver.stress_many(points, **kw)
-        ts.append(time.perf_counter() - t1)
+        ts.append(time.process_time() - t1)
     return float(np.min(ts)) / k, float(os.getloadavg()[0])
 
 
 def bem_rows(case, points, band, refs, models=MODELS, schemes=SCHEMES, lengths=LENGTHS,
-             repeats=7, log=print):
-    """BEM errors per model, scheme, element length and band."""
+             repeats=7, log=print, keep=None):
+    """BEM errors per model, scheme, element length and band; ``keep`` (a dict) gets the
+    stresses, keyed by (model, scheme, element length)."""
     rows = []
     for model in models:
         ref, S = refs["hertz" if model == "hertz" else "point"]
         for scheme in schemes:
             for h in lengths:
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 solver = _solver(case.shape, model, scheme, h)
                 kw = dict(forces=case.forces, at=case.points, roles=case.roles,
                           **_hertz_kwargs(case, model))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     sigma = solver.stress(points, **kw)
-                    t_setup = time.perf_counter() - t0
+                    t_setup = time.process_time() - t0
+                    if keep is not None:
+                        keep[(model, scheme, h)] = sigma
                     ts = []
                     for _ in range(repeats):
-                        t1 = time.perf_counter()
+                        t1 = time.process_time()
                         solver.stress(points, **kw)
-                        ts.append(time.perf_counter() - t1)
+                        ts.append(time.process_time() - t1)
                     t_batch, load = batched_time(solver, case, model, points,
                                                  3 if model == "hertz" else 25)
                 for b, (n, nn, mx, rms) in band_errors(sigma, ref, band, S).items():
@@ -224,6 +239,33 @@ def bem_rows(case, points, band, refs, models=MODELS, schemes=SCHEMES, lengths=L
                 log(f"  bem {case.name} {model}/{scheme} L={h * 1e3:g} mm: deep {d['deep']:.2e}"
                     f" 2-5mm {d['2-5mm']:.2e} 0.5-2mm {d['0.5-2mm']:.2e} "
                     f"boundary {d['boundary']:.2e}")
+    return rows
+
+
+def self_rows(case, points, band, S, sigmas, length=SELF_LENGTH, model="point",
+              scheme="quadratic", log=print):
+    """The BEM against itself at ``length`` (the convergence rate below the FEM's
+    accuracy): per element length of ``sigmas`` ({(model, scheme, L): stress}) and band,
+    max and rms of the largest stress-component difference over ``S`` (the FEM's)."""
+    t0 = time.process_time()
+    solver = _solver(case.shape, model, scheme, length)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = solver.stress(points, forces=case.forces, at=case.points, roles=case.roles,
+                            **_hertz_kwargs(case, model))
+    t_ref = time.process_time() - t0
+    rows = []
+    for (m, sc, h), sigma in sorted(sigmas.items(), key=lambda kv: -kv[0][2]):
+        if (m, sc) != (model, scheme):
+            continue
+        for b, (n, _, mx, rms) in band_errors(sigma, ref, band, S).items():
+            rows.append({"case": case.name, "model": model, "scheme": scheme,
+                         "element_length": h, "reference_length": length, "band": b,
+                         "n_points": n, "err_max": mx, "err_rms": rms, "normaliser": S,
+                         "t_reference": t_ref})
+        d = {r["band"]: r["err_max"] for r in rows[-4:]}
+        log(f"  bem {case.name} {model}/{scheme} L={h * 1e3:g} mm against L="
+            f"{length * 1e3:g} mm: deep {d['deep']:.2e} 2-5mm {d['2-5mm']:.2e}")
     return rows
 
 
@@ -391,7 +433,7 @@ def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="do
     ``cache``: a folder keeping the FEM references between runs (None: none).
     """
     levels = QUICK_LEVELS if quick else LEVELS
-    bem, fem = [], []
+    bem, fem, own = [], [], []
     for name in cases:
         case = cc.make_case(name)
         points, band, _ = cc.sample_points(case)
@@ -409,13 +451,20 @@ def run(cases=cc.CASES, models=MODELS, schemes=SCHEMES, lengths=LENGTHS, out="do
                 for b, (n, _, mx, _) in band_errors(eff, 0 * eff, band, S).items():
                     fem.append({"case": name, "loads": "patch effect", "band": b,
                                 "diff_max": mx})
-        bem += bem_rows(case, points, band, refs, models, schemes, lengths, log=log)
+        sigmas = {}
+        bem += bem_rows(case, points, band, refs, models, schemes, lengths, log=log,
+                        keep=sigmas)
+        if "point" in models and "quadratic" in schemes and not quick:
+            own += self_rows(case, points, band, refs["point"][1], sigmas, log=log)
         bem += paper_loads_rows(case, points, band, levels[-1], log=log, cache=cache)
-    hertz = hertz_axis(lengths, levels=levels[-2:], log=log, cache=cache) \
+    hertz = hertz_axis([h for h in lengths if h <= 1e-3], levels=levels[-2:], log=log,
+                       cache=cache) \
         if "hertz" in models else []
     fig = os.path.join(out, "figures")
     write_rows(bem, os.path.join(fig, "validation_contacts.csv"), BEM_FIELDS)
     write_rows(fem, os.path.join(fig, "validation_contacts_fem.csv"), FEM_FIELDS)
+    if own:
+        write_rows(own, os.path.join(fig, "validation_contacts_self.csv"), SELF_FIELDS)
     if hertz:
         write_rows(hertz, os.path.join(fig, "validation_contacts_hertz.csv"), HERTZ_FIELDS)
     if figures:

@@ -114,6 +114,10 @@ def _ms(v):
     return f"{1e3 * v:.3g}" if _num(v) else "n/a"
 
 
+def _ratio(v):
+    return f"{v:.2f}" if _num(v) else "n/a"
+
+
 def _load(v):
     return f"{v:.1f}" if _num(v) else "n/a"
 
@@ -130,32 +134,49 @@ def fem_floor(fem):
     return out
 
 
-def targets(bem, fem, model):
-    """Rows (case, deep at 1 mm, 2-5 mm at 1 mm, deep ratio 1 -> 0.5 mm, deep ratio 0.5 ->
-    0.25 mm, FEM floor, verdict) of ``model`` (quadratic). The ratio is not measurable
-    when the error at 1 mm is within 3x of the FEM's own uncertainty."""
+def _err(rows, case, model, band, h, key="err_max"):
+    """``key`` of the quadratic row (case, model, band, element length h), NaN if none."""
+    for r in rows:
+        if (r["case"], r["model"], r["scheme"], r["band"]) == (case, model, "quadratic",
+                                                               band) \
+                and abs(r["element_length"] - h) < 1e-9:
+            return r[key]
+    return math.nan
+
+
+def _cut(a, b):
+    return a / b if _num(a) and _num(b) and b > 0 else math.nan
+
+
+def targets(bem, fem, model, own=()):
+    """Rows (case, deep at 1 mm, 2-5 mm at 1 mm, deep cuts 2 -> 1 and 1 -> 0.5 mm against
+    the FEM, FEM floor, deep cuts 2 -> 1, 1 -> 0.5, 0.5 -> 0.25 mm against the finer BEM
+    ``own``, verdict) of ``model`` (quadratic). A cut against the FEM is not measurable
+    when the finer of its two errors is within 3x of the FEM's own uncertainty; the rate
+    target is then judged on the cut 1 -> 0.5 mm against the finer BEM."""
     floor = fem_floor(fem)
     ref = "hertz" if model == "hertz" else "point"
     out = []
     for case in dict.fromkeys(r["case"] for r in bem):
-        def err(band, h):
-            for r in bem:
-                if (r["case"], r["model"], r["scheme"], r["band"]) == (
-                        case, model, "quadratic", band) and \
-                        abs(r["element_length"] - h) < 1e-9:
-                    return r["err_max"]
-            return math.nan
-        d1, m1 = err("deep", 1e-3), err("2-5mm", 1e-3)
-        d2, d3 = err("deep", 5e-4), err("deep", 2.5e-4)
-        ratio = d1 / d2 if d2 > 0 else math.nan
-        ratio2 = d2 / d3 if d3 > 0 else math.nan
+        d = {h: _err(bem, case, model, "deep", h) for h in (2e-3, 1e-3, 5e-4)}
+        m1 = _err(bem, case, model, "2-5mm", 1e-3)
         fl = floor.get((case, ref, "deep"), math.nan)
-        limited = d1 < 3 * fl
-        ok = d1 <= TARGET_DEEP and m1 <= TARGET_MID and (ratio >= TARGET_RATIO or limited)
-        verdict = "met" if ok else "not met"
-        if limited:
-            verdict += " (deep error within 3x the FEM's accuracy: ratio not measurable)"
-        out.append((case, d1, m1, ratio, ratio2, fl, verdict))
+        fem21 = _cut(d[2e-3], d[1e-3]) if d[1e-3] >= 3 * fl else math.nan
+        fem105 = _cut(d[1e-3], d[5e-4]) if d[5e-4] >= 3 * fl else math.nan
+        s = {h: _err(own, case, model, "deep", h) for h in (2e-3, 1e-3, 5e-4, 2.5e-4)}
+        own21, own105, own0525 = (_cut(s[2e-3], s[1e-3]), _cut(s[1e-3], s[5e-4]),
+                                  _cut(s[5e-4], s[2.5e-4]))
+        rate = fem105 if _num(fem105) else own105
+        bands = d[1e-3] <= TARGET_DEEP and m1 <= TARGET_MID
+        if not _num(rate):
+            verdict = ("deep and 2-5 mm met" if bands else "not met") + \
+                "; the cut is not measurable (within 3x the FEM's accuracy)"
+        else:
+            verdict = "met" if bands and rate >= TARGET_RATIO else "not met"
+            if not _num(fem105):
+                verdict += " (cut 1 -> 0.5 mm against the finer BEM: within 3x the FEM's " \
+                    "accuracy at 0.5 mm)"
+        out.append((case, d[1e-3], m1, fem21, fem105, fl, own21, own105, own0525, verdict))
     return out
 
 
@@ -175,6 +196,7 @@ def section(out="docs"):
     lumped = [r for r in rows if r["reference"] == LUMPED]
     fem = _rows(out, "validation_contacts_fem.csv")
     hz = _rows(out, "validation_contacts_hertz.csv")
+    own = _rows(out, "validation_contacts_self.csv")
     lines = [BEGIN, ""]
     models = list(dict.fromkeys(r["model"] for r in bem))
     lines.append("Load models measured: " + ", ".join(f"`{m}`" for m in models) + ".")
@@ -239,16 +261,40 @@ def section(out="docs"):
                 lines.append(f"| {case} | " + " | ".join(_pct(d[b]["err_max"])
                                                       for b in cc.BANDS[:3])
                              + f" | {d['deep']['imbalance_moment']:.1e} |")
+        if own:
+            L0 = own[0]["reference_length"]
+            lines += ["", f"### BEM against its finer self (`point`, quadratic; max |sigma_L - "
+                      f"sigma_{L0 * 1e3:g}mm| / S in %, S the FEM's)", "",
+                      "Where the error against the FEM is at the FEM's own accuracy, the "
+                      "convergence of the BEM is measured against the BEM at "
+                      f"L = {L0 * 1e3:g} mm (the same sample points; its own error is "
+                      "included in the finest rows).", "",
+                      "| case | L (mm) | deep | 2-5 mm | 0.5-2 mm | boundary | cut per halving "
+                      "(deep) |", "|---|---|---|---|---|---|---|"]
+            for case in dict.fromkeys(r["case"] for r in own):
+                hs = sorted({r["element_length"] for r in own if r["case"] == case},
+                            reverse=True)
+                prev = math.nan
+                for h in hs:
+                    e = {b: _err(own, case, "point", b, h) for b in cc.BANDS}
+                    cut = f"{_cut(prev, e['deep']):.2f}" if _num(prev) else ""
+                    lines.append(f"| {case} | {h * 1e3:g} | "
+                                 + " | ".join(_pct(e[b]) for b in cc.BANDS) + f" | {cut} |")
+                    prev = e["deep"]
         for model in [m for m in ("point", "hertz") if m in models] or ["paper"]:
             lines += ["", f"Targets for `{model}`, quadratic, L = 1 mm: deep "
                       f"<= {100 * TARGET_DEEP:g} %, 2-5 mm <= {100 * TARGET_MID:g} %, deep "
-                      f"error cut >= {TARGET_RATIO:g}x from L = 1 to 0.5 mm (the cut from 0.5 "
-                      "to 0.25 mm beside it):", "",
-                      "| case | deep (%) | 2-5 mm (%) | cut 1 -> 0.5 mm | cut 0.5 -> 0.25 mm "
-                      "| FEM deep accuracy (%) | verdict |", "|---|---|---|---|---|---|---|"]
-            for case, d1, m1, ratio, ratio2, fl, verdict in targets(bem, fem, model):
-                lines.append(f"| {case} | {_pct(d1)} | {_pct(m1)} | {ratio:.2f} | "
-                             f"{ratio2:.2f} | {_pct(fl)} | {verdict} |")
+                      f"error cut >= {TARGET_RATIO:g}x from L = 1 to 0.5 mm. Cuts against the "
+                      "FEM where the finer error is above 3x the FEM's deep accuracy (else "
+                      "n/a), and against the finer BEM (`point` only):", "",
+                      "| case | deep (%) | 2-5 mm (%) | FEM: cut 2 -> 1 mm | FEM: cut 1 -> 0.5 "
+                      "mm | FEM deep accuracy (%) | BEM: cut 2 -> 1 | 1 -> 0.5 | 0.5 -> 0.25 | "
+                      "verdict |", "|" + "---|" * 10]
+            for (case, d1, m1, f21, f105, fl, o21, o105, o0525, verdict) in targets(
+                    bem, fem, model, own if model == "point" else ()):
+                lines.append(f"| {case} | {_pct(d1)} | {_pct(m1)} | {_ratio(f21)} | "
+                             f"{_ratio(f105)} | {_pct(fl)} | {_ratio(o21)} | {_ratio(o105)} | "
+                             f"{_ratio(o0525)} | {verdict} |")
         cost = costs(bem)
         if cost:
             lines += ["", "Cost of a particle on the batched path against the paper's rule "
