@@ -35,7 +35,6 @@ import math
 import numba
 import numpy as np
 
-from . import halfplane
 from .kernels import _backend
 
 __all__ = ["hertz_strip_arrays", "strip_element_forces_many"]
@@ -70,23 +69,22 @@ def hertz_strip_arrays(P, Q, R_star, E_star, mu):
     P, Q = np.asarray(P, float), np.asarray(Q, float)
     R = np.broadcast_to(np.asarray(R_star, float), P.shape)
     ok = P > 0
-    b = halfplane.hertz_half_width(P, R, E_star)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p0 = 2.0 * P / (math.pi * b)
-        full = (Q == 0) | (mu <= 0) | (np.abs(Q) >= mu * P)
-        sg = np.copysign(1.0, Q)
-        q0 = np.where(full, Q * p0 / P, mu * p0 * sg)
-        c = halfplane.mindlin_stick_half_width(b, Q, P, mu) if mu > 0 else np.zeros_like(b)
-        q1 = -mu * p0 * (c / b) * sg
-    two = ok & ~full & (c > 0)
     idx = np.nonzero(ok)[0]
-    rows = np.concatenate([idx, np.nonzero(two)[0]])
-    first = np.r_[np.ones(idx.size, bool), np.zeros(rows.size - idx.size, bool)]
-    order = np.lexsort((~first, rows))
-    rows, first = rows[order], first[order]
-    w = np.where(first, b[rows], c[rows])
-    return (rows, w, np.where(first, p0[rows], 0.0), np.where(first, q0[rows], q1[rows]),
-            ~ok)
+    Pk, Qk = P[idx], Q[idx]
+    b = np.sqrt(4.0 * Pk * R[idx] / (math.pi * E_star))
+    p0 = 2.0 * Pk / (math.pi * b)
+    part = (Qk != 0) & (mu > 0) & (np.abs(Qk) < mu * Pk)      # partial slip: two strips
+    sg = np.copysign(1.0, Qk)
+    first = np.cumsum(1 + part) - (1 + part)                  # row of each full strip
+    rows = np.repeat(idx, 1 + part)
+    w, pp, qq = (np.zeros(rows.size) for _ in range(3))
+    w[first], pp[first] = b, p0
+    qq[first] = np.where(part, mu * p0 * sg, Qk * p0 / Pk)
+    if np.any(part):
+        c = b[part] * np.sqrt(1.0 - np.abs(Qk[part]) / (mu * Pk[part]))
+        w[first[part] + 1] = c
+        qq[first[part] + 1] = -mu * p0[part] * (c / b[part]) * sg[part]
+    return rows, w, pp, qq, ~ok
 
 
 # ---------------------------------------------------------------------------------------
