@@ -34,7 +34,7 @@ constexpr double DEFAULT_DT_SAFETY = 0.2;
 
 PairBsem::PairBsem(LAMMPS *lmp) :
     Pair(lmp), safety(DEFAULT_DT_SAFETY), fshape(nullptr), history(nullptr),
-    pages(new PairHistory(lmp)), vcache_nlocal(-1), n_extreme(0), worst_ratio(0.0), records_at(-1), records_hash(0)
+    pages(new PairHistory(lmp)), n_extreme(0), worst_ratio(0.0), records_at(-1), records_hash(0)
 {
   single_enable = 0;
   restartinfo = 1;
@@ -264,50 +264,47 @@ unsigned long long PairBsem::state_hash() const
 void PairBsem::build_vertex_cache()
 {
   const int nall = atom->nlocal + atom->nghost;
-  // per shape |edge|^2 in the local frame, for the separating-edge prefilter (shapes are
-  // added only between runs)
+  // per shape |edge|^2 in the local frame (for the separating-edge prefilter) and the core
+  // circumradius; shapes are added only between runs
   if ((int) shape_den.size() != fshape->nshapes()) {
     shape_den.assign(fshape->nshapes(), {});
+    shape_rc.assign(fshape->nshapes(), 0.0);
+    blocksize = 0;
     for (int k = 0; k < fshape->nshapes(); k++) {
       const BsemShape &s = fshape->shape(k + 1);
       const int m = (s.nvertex + 1) & ~1;
+      shape_rc[k] = s.bounding_radius - s.sphero_radius;
       shape_den[k].assign(m, 0.0);
       if (s.is_disk()) continue;
+      blocksize = std::max(blocksize, 4 * m);
       for (int e = 0; e < s.nvertex; e++) {
         const int e1 = (e + 1 == s.nvertex) ? 0 : e + 1;
         const double dx = s.x[e1] - s.x[e], dy = s.y[e1] - s.y[e];
         shape_den[k][e] = dx * dx + dy * dy;
       }
     }
+    nslot = 0;
   }
-  // the offsets and radii change only when atoms do: at the setup of a run, in a
-  // minimisation, and when the list was built (atoms exchanged, sorted, ghosts renewed)
-  const bool same_atoms = !update->setupflag && update->whichflag == 1 && neighbor->ago != 0 &&
-      (int) vrc.size() == nall && vcache_nlocal == atom->nlocal;
-  if (!same_atoms) {
-    const int *sh = fshape->shape_vector();
-    voff.resize(nall + 1);
-    vrc.resize(nall);
-    int total = 0;
-    for (int i = 0; i < nall; i++) {
-      voff[i] = total;
-      const BsemShape &s = fshape->shape(sh[i]);
-      if (!s.is_disk()) total += 4 * ((s.nvertex + 1) & ~1);
-      vrc[i] = s.bounding_radius - s.sphero_radius;
-    }
-    voff[nall] = total;
-    vxy.resize((size_t) total + 2);
-    vcache_nlocal = atom->nlocal;
+  // slots: a power of two >= the atoms, at most MAX_SLOTS (then shared, i mod nslot)
+  constexpr int MAX_SLOTS = 2048;
+  int want = 1;
+  while (want < nall && want < MAX_SLOTS) want *= 2;
+  if (want != nslot || cblock.size() != (size_t) want * blocksize + 2) {
+    nslot = want;
+    cblock.assign((size_t) nslot * blocksize + 2, 0.0);
+    scratch.assign((size_t) blocksize + 2, 0.0);
+    ckey.assign(nslot, 0);
+    generation = 0;
   }
-  // the rotation itself waits for the atom's first pair (core_of): then its vertices
-  // are written and read while in cache, and atoms in no pair are not rotated
-  vdone.assign(nall, 0);
+  // a new evaluation: no slot holds a core of it yet
+  generation++;
 }
 
 /* Core of atom i: a disk's is its centre; a polygon's is rotated (the formula of
-   FixBsemShape::global_vertices) with its edge vectors at its first use, the entry past an
-   odd n a copy of vertex 0 with a zero edge. */
-inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index)
+   FixBsemShape::global_vertices) with its edge vectors, the entry past an odd n a copy of
+   vertex 0 with a zero edge. */
+inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index, int busy,
+                                    int &slot)
 {
   bsem::Core c;
   c.n = s.nvertex;
@@ -315,12 +312,25 @@ inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index)
     c.x = &atom->x[i][0];
     c.y = &atom->x[i][1];
     c.ex = c.ey = c.den = nullptr;
+    slot = -1;
     return c;
   }
   const int n = s.nvertex, m = (n + 1) & ~1;
-  double *gx = &vxy[voff[i]];
+  slot = i & (nslot - 1);
+  const unsigned long long key = (generation << 32) | (unsigned int) i;
+  double *gx;
+  bool fill;
+  if (slot == busy) {
+    gx = scratch.data();
+    fill = true;
+    slot = -1;
+  } else {
+    gx = &cblock[(size_t) slot * blocksize];
+    fill = ckey[slot] != key;
+    ckey[slot] = key;
+  }
   double *gy = gx + m, *ex = gx + 2 * m, *ey = gx + 3 * m;
-  if (!vdone[i]) {
+  if (fill) {
     fshape->global_core(i, gx, gy);
     for (int k = 0; k < n; k++) {
       const int k1 = (k + 1 == n) ? 0 : k + 1;
@@ -332,7 +342,6 @@ inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index)
       gy[k] = gy[0];
       ex[k] = ey[k] = 0.0;
     }
-    vdone[i] = 1;
   }
   c.x = gx;
   c.y = gy;
@@ -367,7 +376,7 @@ void PairBsem::compute(int eflag, int vflag)
   // setup evaluations read the history without advancing it (contact_history.h)
   const double dt = update->setupflag ? 0.0 : update->dt;
 
-  // the vertex cache's offsets (cores rotated at first use); disks use their centre x[i]
+  // the core cache of this evaluation (cores rotated at first use); disks use their centre x[i]
   build_vertex_cache();
 
   const int inum = list->inum;
@@ -395,8 +404,9 @@ void PairBsem::compute(int eflag, int vflag)
 
       const BsemShape &shP = fshape->shape(sh[P]);
       const BsemShape &shQ = fshape->shape(sh[Q]);
-      const bsem::Core cP = core_of(P, shP, sh[P]);
-      const bsem::Core cQ = core_of(Q, shQ, sh[Q]);
+      int slotP, slotQ;
+      const bsem::Core cP = core_of(P, shP, sh[P], -1, slotP);
+      const bsem::Core cQ = core_of(Q, shQ, sh[Q], slotP, slotQ);
       const double sP[2] = {x[P][0], x[P][1]}, sQ[2] = {x[Q][0], x[Q][1]};
       const double aP = shP.sphero_radius, aQ = shQ.sphero_radius;
       const double amin = std::min(aP, aQ);
@@ -499,7 +509,8 @@ void PairBsem::compute(int eflag, int vflag)
       };
 
       bsem::PairContactError err;
-      if (!bsem::for_each_pair_contact(cP, sP, vrc[P], aP, cQ, sQ, vrc[Q], aQ, on_contact, err)) {
+      if (!bsem::for_each_pair_contact(cP, sP, shape_rc[sh[P] - 1], aP, cQ, sQ, shape_rc[sh[Q] - 1], aQ,
+                                       on_contact, err)) {
         const int A = err.dir ? Q : P, B = err.dir ? P : Q;
         if (err.disk_in_disk)
           error->one(FLERR,
@@ -560,9 +571,8 @@ void PairBsem::read_restart_settings(FILE *fp)
 double PairBsem::memory_usage()
 {
   double bytes = Pair::memory_usage();
-  bytes += (double) vxy.capacity() * sizeof(double);
-  bytes += (double) voff.capacity() * sizeof(int) + (double) vrc.capacity() * sizeof(double);
-  bytes += (double) vdone.capacity();
+  bytes += (double) (cblock.capacity() + scratch.capacity()) * sizeof(double);
+  bytes += (double) ckey.capacity() * sizeof(unsigned long long);
   bytes += (double) records.capacity() * sizeof(ContactRecord);
   bytes += pages->memory_usage();
   return bytes;

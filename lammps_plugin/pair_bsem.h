@@ -71,15 +71,18 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
   std::vector<ContactRecord> records;
   ContactRecordDemand demand;    // which evaluations keep records
 
-  // global cores of every local and ghost polygon for the current evaluation: atom i's
-  // block at vxy[voff[i]] holds x[m], y[m], ex[m], ey[m] (m = nvertex rounded up to even;
-  // contact_geometry.h's Core)
-  std::vector<double> vxy;
-  std::vector<int> voff;         // atom i's block offset (doubles)
-  std::vector<double> vrc;       // core circumradius of atom i's shape
-  std::vector<char> vdone;       // atom i's core is in vxy (computed on first use)
-  int vcache_nlocal;             // nlocal when voff and vrc were last built
+  // global cores of the polygons for the current evaluation, in a direct-mapped cache of
+  // `nslot` blocks (atom i in slot i mod nslot, tagged with the evaluation and i): with
+  // spatially sorted atoms a core is rotated once per evaluation and stays in the L2
+  // cache between its pairs, instead of a block per atom streamed through memory. A block
+  // holds x[m], y[m], ex[m], ey[m] (m = nvertex rounded up to even; contact_geometry.h's
+  // Core); `scratch` serves a pair whose two atoms share a slot
+  std::vector<double> cblock, scratch;
+  std::vector<unsigned long long> ckey;
+  int nslot = 0, blocksize = 0;
+  unsigned long long generation = 0;
   std::vector<std::vector<double>> shape_den;    // per shape: |edge|^2, local frame, m entries
+  std::vector<double> shape_rc;                  // per shape: core circumradius
 
   bigint n_extreme;
   double worst_ratio;
@@ -90,9 +93,9 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
   // collective: warns (rank 0) with the run's count and largest delta/a, then resets
   void report_extremes();
   void build_vertex_cache();
-  // atom i's global core, rotated into vxy at its first use in this evaluation (a disk: its
-  // centre x[i])
-  inline bsem::Core core_of(int i, const BsemShape &s, int shape_index);
+  // atom i's global core (a disk: its centre x[i]), rotated into its slot unless it is there
+  // from this evaluation; into `scratch` when its slot is `busy` (the pair's other atom's)
+  inline bsem::Core core_of(int i, const BsemShape &s, int shape_index, int busy, int &slot);
   void check_time_step();
 };
 
