@@ -51,6 +51,8 @@ FAR_PATCH, FAR_NODES = (8.0, 32.0, 128.0), (6, 4, 3)
 
 
 def _chebyshev2(n, width):
+    """Nodes ``cos t_i`` and weights ``pi/(n+1) sin^2 t_i`` of the n-point rule, padded
+    with zeros to ``width``."""
     t = np.arange(1, n + 1) * math.pi / (n + 1)
     u, w = np.zeros(width), np.zeros(width)
     u[:n], w[:n] = np.cos(t), math.pi / (n + 1) * np.sin(t) ** 2
@@ -59,6 +61,7 @@ def _chebyshev2(n, width):
 
 #: the far rules' nodes and weights, one row per rule (zero-padded)
 _UF, _WF = (np.array(v) for v in zip(*(_chebyshev2(n, max(FAR_NODES)) for n in FAR_NODES)))
+
 
 def hertz_strip_arrays(P, Q, R_star, E_star, mu):
     """:func:`pybsem.bem.loads.hertz_strips` of many contacts (module docstring).
