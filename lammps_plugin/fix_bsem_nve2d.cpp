@@ -35,12 +35,12 @@ inline double damped(double fv, double vel, double alpha, double gm)
 }
 }    // namespace
 
-/* One damped half-kick of particle i (contact-model.md section 5): v += dt/2 D(F, v)/m,
-   omega += dt/2 D(tau, omega)/I; the out-of-plane components are zeroed. */
-void FixBsemNVE2D::half_kick(int i, double m, double *vi, double *omegai, const double *fi,
+/* One damped half-kick of a particle of mass m and moment of inertia I (contact-model.md
+   section 5): v += dt/2 D(F, v)/m, omega += dt/2 D(tau, omega)/I; the out-of-plane
+   components are zeroed. */
+void FixBsemNVE2D::half_kick(double m, double I, double *vi, double *omegai, const double *fi,
                              double tau) const
 {
-  const double I = fshape->inertia(i);
   const double gm = gamma * m, gI = gamma * I;
   vi[0] += dtf * damped(fi[0], vi[0], alpha, gm) / m;
   vi[1] += dtf * damped(fi[1], vi[1], alpha, gm) / m;
@@ -137,12 +137,15 @@ void FixBsemNVE2D::initial_integrate(int)
   double *theta = fshape->theta_vector();
   const int *mask = atom->mask;
   const double *radius = atom->radius;
+  const int *sh = fshape->shape_vector();
   const int nlocal = atom->nlocal;
   double smax = 0.0;    // the largest (|v| + |omega| r) dt of this step (contact-model.md 6)
   int imax = -1;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    half_kick(i, rmass[i], v[i], omega[i], f[i], torque[i][2]);
+    // I = fshape->inertia(i): rmass times the shape's inertia per mass
+    half_kick(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i], f[i],
+              torque[i][2]);
     x[i][0] += dtv * v[i][0];
     x[i][1] += dtv * v[i][1];
     theta[i] += dtv * omega[i][2];
@@ -226,9 +229,12 @@ void FixBsemNVE2D::final_integrate()
   double **omega = atom->omega, **torque = atom->torque;
   double *rmass = atom->rmass;
   const int *mask = atom->mask;
+  const int *sh = fshape->shape_vector();
   const int nlocal = atom->nlocal;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    half_kick(i, rmass[i], v[i], omega[i], f[i], torque[i][2]);
+    // I = fshape->inertia(i): rmass times the shape's inertia per mass
+    half_kick(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i], f[i],
+              torque[i][2]);
   }
 }

@@ -54,7 +54,7 @@ class FixBsemNVE2D : public Fix {
   MPI_Request disp_req;
   void start_displacement_check(double smax_local, int imax);
   void finish_displacement_check();
-  void half_kick(int i, double m, double *vi, double *omegai, const double *fi, double tau) const;
+  void half_kick(double m, double I, double *vi, double *omegai, const double *fi, double tau) const;
 };
 
 }    // namespace LAMMPS_NS

@@ -131,17 +131,21 @@ void FixBsemWall::post_force(int /*vflag*/)
   const bool all_atoms = update->setupflag || update->whichflag != 1 || neighbor->ago == 0;
   std::vector<int> previous;
   previous.swap(touched);
+  const int *shape_index = fshape->shape_vector();
+  double **x = atom->x;
+  const int nwall = (int) walls.size();
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    const BsemShape &sh = fshape->shape(fshape->shape_of(i));
+    const BsemShape &sh = fshape->shape(shape_index[i]);
+    const double xi0 = x[i][0], xi1 = x[i][1];
     bool have_xy = false;    // the core vertices, computed only for a particle near a wall
     int ncontact = 0;
-    for (size_t k = 0; k < walls.size(); k++) {
+    for (int k = 0; k < nwall; k++) {
       const BsemLine &w = walls[k];
       // quick reject: no point of the particle within reach of the line
-      const double dc = w.N[0] * atom->x[i][0] + w.N[1] * atom->x[i][1] - w.offset;
-      double fsum[2] = {0.0, 0.0};
+      const double dc = w.N[0] * xi0 + w.N[1] * xi1 - w.offset;
       if (dc < sh.bounding_radius || !(dc > 0.0)) {
+        double fsum[2] = {0.0, 0.0};
         if (!have_xy) {
           xy.resize(2 * sh.nvertex);
           fshape->global_vertices(i, xy.data());
@@ -150,11 +154,12 @@ void FixBsemWall::post_force(int /*vflag*/)
         ncontact += bsem_line_contacts(lmp, law, hist ? history : nullptr, w, i, xy.data(),
                                        sh.nvertex, sh.sphero_radius, sh.is_disk(),
                                        keep ? &records : nullptr, fsum, extreme, who);
+        // the force on the wall is minus the force on the particle (a particle out of
+        // reach adds nothing: x - 0 = x)
+        fwall_local[2 * k] -= fsum[0];
+        fwall_local[2 * k + 1] -= fsum[1];
       }
       if (hist && (have_xy || all_atoms)) history->end_step(i, -w.wall_id);
-      // the force on the wall is minus the force on the particle
-      fwall_local[2 * k] -= fsum[0];
-      fwall_local[2 * k + 1] -= fsum[1];
     }
     if (ncontact) touched.push_back(i);
   }
