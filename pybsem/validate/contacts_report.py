@@ -49,6 +49,7 @@ def figures(out="docs", log=print):
 
     bem = [r for r in _rows(out, "validation_contacts.csv") if r["reference"] != LUMPED]
     fem = _rows(out, "validation_contacts_fem.csv")
+    own = _rows(out, "validation_contacts_self.csv")
     cases = list(dict.fromkeys(r["case"] for r in bem + fem))
     floor = fem_floor(fem)
     if bem:
@@ -62,6 +63,16 @@ def figures(out="docs", log=print):
                                 key=lambda r: r["element_length"])
                     ax.loglog([r["element_length"] * 1e3 for r in rs],
                               [r["err_max"] for r in rs], "o-", label=f"{key[0]}/{key[1]}")
+                rs = sorted((r for r in own if r["case"] == case and r["band"] == band),
+                            key=lambda r: r["element_length"])
+                if rs:
+                    ax.loglog([r["element_length"] * 1e3 for r in rs],
+                              [r["err_max"] for r in rs], "x:", color="tab:green",
+                              label="point/quadratic vs BEM at "
+                                    f"{rs[0]['reference_length'] * 1e3:g} mm")
+                hs = sorted({r["element_length"] * 1e3 for r in sel})
+                ax.set_xticks(hs, [f"{h:g}" for h in hs])
+                ax.minorticks_off()
                 ax.axhline(TARGET_DEEP if band == "deep" else TARGET_MID, color="k", ls="--",
                            lw=0.8, label="target")
                 fl = floor.get((case, "point", band), math.nan)
