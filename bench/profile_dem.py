@@ -27,6 +27,11 @@ sys.path.insert(0, HERE)
 import dem  # noqa: E402
 
 
+def _short(fn):
+    """A function name of callgrind_annotate without the directories of its object file."""
+    return re.sub(r"\[([^\]]*/)([^/\]]+)\]", r"[\2]", fn)
+
+
 def callgrind(style, n, steps, wd, cache_sim=False, ll_size=None):
     files, W, nx = dem.scene_files(n, None)
     base = os.path.join(wd, f"cg_{style}_{n}")
@@ -66,19 +71,19 @@ def callgrind(style, n, steps, wd, cache_sim=False, ll_size=None):
         r = re.match(r"\s*([\d,]+)\s+\(\s*([\d.]+)%\)\s+(\S.*)$", line)
         if r and "PROGRAM TOTALS" not in line:
             top.append(dict(ir=int(r.group(1).replace(",", "")), pct=float(r.group(2)),
-                            fn=r.group(3)[:200]))
+                            fn=_short(r.group(3))[:200]))
     incl = []
     for line in annI.splitlines():
         r = re.match(r"\s*([\d,]+)\s+\(\s*([\d.]+)%\)\s+(\S.*)$", line)
         if r and "PROGRAM TOTALS" not in line:
             incl.append(dict(ir=int(r.group(1).replace(",", "")), pct=float(r.group(2)),
-                             fn=r.group(3)[:200]))
+                             fn=_short(r.group(3))[:200]))
     log = dem.parse_log(base + ".log")
     return dict(style=style, N=n, steps=steps, total_ir=total,
                 ir_per_particle_step=total / (n * steps) if total else None,
                 neighbors=log["neighbors"] if log else None,
                 top_self=top[:25], top_inclusive=incl[:25], wall_s=time.time() - t0,
-                annotate_file=out)
+                annotate_file=os.path.basename(out))
 
 
 def cache_summary(out, style, n, steps, wall):
@@ -105,7 +110,7 @@ def cache_summary(out, style, n, steps, wall):
             nums = [int(x.replace(",", "")) for x in re.findall(r"([\d,]+)(?=\s*(?:\(|\s|$))",
                                                                   m.group(1))]
             if len(nums) == len(ev):
-                rows.append(dict(zip(ev, nums), fn=m.group(2)[:160]))
+                rows.append(dict(zip(ev, nums), fn=_short(m.group(2))[:160]))
     if "DLmr" in ev:
         rows.sort(key=lambda r: -(r.get("DLmr", 0) + r.get("DLmw", 0)))
     res["top_ll_misses"] = rows[:10]
