@@ -81,8 +81,9 @@ def _rigid_free(d, pts):
 def test_contact_displacement_against_the_fem():
     """An active vertex contact and two passive ones with friction (the active_corner
     case), at points from 0.1 um below the surface (>= 1 mm from a contact along it) to
-    the centre. Measured: point 6.6e-5, hertz 2.5e-5 of the displacement scale (after the
-    rigid fit; the coarse FEM's own level), the paper rule 0.28 (1.7e-2 deep)."""
+    the centre. Measured (after the rigid fit): point 6.7e-5 of the displacement scale
+    (2.0e-5 >= 5 mm deep; with the point contacts on the true arcs, 5fb1edd: 6.6e-5 and
+    2.0e-6 before), hertz 2.5e-5 (6.9e-6 deep); the paper rule 0.28 (1.7e-2 deep)."""
     pytest.importorskip("skfem", reason="the FEM reference needs scikit-fem (the fem extra)")
     pytest.importorskip("triangle", reason="the FEM reference meshes with triangle (fem extra)")
     from pybsem.validate import contact_cases as cc, contacts
@@ -107,4 +108,4 @@ def test_contact_displacement_against_the_fem():
         scale = np.abs(_rigid_free(ref, pts)).max()
         err = np.abs(_rigid_free(u - ref, pts)).max(axis=1) / scale
         assert err.max() < 2e-4, (model, err.max())
-        assert err[band == "deep"].max() < 3e-5, model
+        assert err[band == "deep"].max() < 5e-5, model
