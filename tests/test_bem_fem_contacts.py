@@ -49,8 +49,9 @@ def test_stress_next_to_an_active_vertex_contact_converges():
             bem = solver.stress(pts, forces=case.forces, at=case.points, roles=case.roles)
         e = np.abs(bem - ref[:-k]).max(axis=1) / S
         err[h] = (e[:6].max(), e[6:].max())        # on the boundary, 0.5-1 mm below it
-    # measured: boundary 1.5e-2 / 5.1e-3 (was 0.10 / 0.08 at 1 / 0.5 mm); below it
-    # 1.4e-3 / 1.5e-3, the coarse reference's own error there
+    # measured: boundary 1.6e-2 / 5.6e-3 (1.5e-2 / 5.1e-3 before the forces were put on
+    # the true arcs, 5fb1edd; 0.10 / 0.08 before the linear remainder modes); below it
+    # 1.6e-3 / 1.5e-3, the coarse reference's own error there
     assert err[1e-3][0] < 2.5e-2
     assert err[5e-4][0] < 0.5 * err[1e-3][0]
     assert err[5e-4][0] < 1e-2
