@@ -172,3 +172,19 @@ def test_plane_stress_poisson():
     assert assembly.effective_poisson(0.25, "strain") == 0.25
     with pytest.raises(ValueError):
         assembly.effective_poisson(0.25, "membrane")
+
+
+def test_displacement_operators_of_the_linear_modes():
+    """assembly.displacement_operators(linear=True): the u* integrals of the linear traction
+    modes beside Gi, Hi (unchanged), the same in both back ends."""
+    import pybsem
+    from pybsem.bem import assembly
+
+    b = pybsem.StressSolver(pybsem.Disk(0.02, 40)).boundary
+    p = np.array([[0.001, 0.002], [0.015, -0.003], [-0.012, 0.01]])
+    G0, H0 = assembly.displacement_operators(b, p, 0.2, 2e9)
+    G1, H1, U1 = assembly.displacement_operators(b, p, 0.2, 2e9, linear=True)
+    assert np.array_equal(G0, G1) and np.array_equal(H0, H1)
+    _, _, U1n = assembly.displacement_operators(b, p, 0.2, 2e9, backend="numpy", linear=True)
+    assert np.abs(U1 - U1n).max() <= 1e-12 * np.abs(U1).max()
+    assert U1.shape == G0.shape and np.abs(U1).max() > 0

@@ -278,21 +278,24 @@ def interior_operators(boundary, points, nu, G, scheme="quadratic", backend="num
     return (Dm, Sm, Dm1[0]) if linear else (Dm, Sm)
 
 
-def displacement_operators(boundary, points, nu, G, scheme="quadratic", backend="numba"):
+def displacement_operators(boundary, points, nu, G, scheme="quadratic", backend="numba",
+                           linear=False):
     """Displacement operators at interior points: ``u = Gi T - Hi U`` (Somigliana, c = I).
 
     Returns
     -------
     Gi : (2m, 2N) ndarray (m/Pa)
     Hi : (2m, 2n) ndarray (dimensionless)
+    Gi1 : (2m, 2N) ndarray
+        Only with ``linear=True``: the linear traction modes ``2 xi - 1`` to displacement.
     """
     _check_scheme(scheme)
     b = boundary
     _, node_map = displacement_nodes(b, scheme)
     n = int(node_map.max()) + 1
-    U, T, on = kernels.boundary_integrals(points, b.starts, b.tangents, b.normals,
-                                          b.lengths, nu, G, _SCHEME_SHAPES[scheme][1],
-                                          node_map, n, backend=backend)
+    U, T, on, *U1 = kernels.boundary_integrals(points, b.starts, b.tangents, b.normals,
+                                               b.lengths, nu, G, _SCHEME_SHAPES[scheme][1],
+                                               node_map, n, backend=backend, linear=linear)
     if on.any():
         raise ValueError("an evaluation point lies on the boundary")
-    return U, T
+    return (U, T, U1[0]) if linear else (U, T)
