@@ -135,6 +135,20 @@ def test_quick_chain_keeps_mass_and_particles(tmp_path, plugin_adds_shapes):
     assert main(["--quick", "--ranks", "1", "--runs", str(runs), "--out", str(out), "--quiet",
                  "--only", "compression"]) == 0
     assert json.loads((runs / "compression" / "run.json").read_text())["start"] == rec["start"]
+    # a run of the same command stopped from outside after its last restart (every cycle
+    # writes one) is resumed, not started again, and ends with the same outputs
+    done = {f: (runs / "compression" / f).read_bytes()
+            for f in ("breakage.csv", "levels.csv", "grading.csv")}
+    stopped = dict(rec, returncode=-15, parts=[dict(rec["parts"][0], returncode=-15)])
+    (runs / "compression" / "run.json").write_text(json.dumps(stopped))
+    assert main(["--quick", "--ranks", "1", "--runs", str(runs), "--out", str(out), "--quiet",
+                 "--only", "compression"]) == 0
+    again = json.loads((runs / "compression" / "run.json").read_text())
+    assert again["returncode"] == 0 and again["start"] == rec["start"]
+    assert [p["returncode"] for p in again["parts"]] == [-15, 0]
+    assert again["cpu_s_per_rank"] > rec["cpu_s_per_rank"]
+    for f, text in done.items():
+        assert (runs / "compression" / f).read_bytes() == text, f
 
 
 def test_validate_command_hands_breakage_on(capsys):

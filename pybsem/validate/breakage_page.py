@@ -101,14 +101,14 @@ def _pack_row(name, v, run):
             f"{_mpa(y)} | {_f(v.get('ncl_slope'), '.3f')} | {_f(v.get('df_number'), '.2f')} "
             f"(r2 {_f(v.get('r2_number'), '.3f')}) | {_f(v.get('df_mass'), '.2f')} | "
             f"{v['broken']} | {v['particles']} | {v['mass_change']:.1e} | {v['lost']} | "
-            f"{_f(None if not run.record.get('wall_s') else run.record['wall_s'] / 60, '.0f')} | "
+            f"{_f(run.record.get('cpu_s_per_rank') and run.record['cpu_s_per_rank'] / 60, '.1f')} | "
             f"{_f(run.time_steps[1] / run.time_steps[0] if run.time_steps else None, '.2f')} | "
             f"{_f(run.cost[0] if run.cost else None, '.3g')} | "
             f"{_f(run.cost[2] if run.cost else None, '.2g')} |")
 
 
 TABLE = ("| run | grains | levels | yield stress | NCL slope d ln e / d ln sigma | D_f (number) | "
-         "D_f (mass) | broken | particles at end | max mass change | lost | wall (min) | "
+         "D_f (mass) | broken | particles at end | max mass change | lost | CPU (min per rank) | "
          "last / first time step | DEM steps | us per particle-step |\n"
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
@@ -143,8 +143,13 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
     else:
         run, v = big
         if not v["complete"]:
-            status = (f"\nThe run was stopped before the end of its programme (the compute "
-                      f"time available); the page uses the {v['levels']} levels it finished.\n")
+            rec = run.record or {}
+            why = ("is still going, or was stopped without a record of its end"
+                   if rec.get("end") is None else
+                   f"was stopped (exit {rec.get('returncode')}) before the end of its programme")
+            status = (f"\nThe run {why}; the page uses the {v['levels']} levels it finished "
+                      "(a stopped run continues from its last restart when the command is "
+                      "given again).\n")
         if "yield_stress" not in v and small and "yield_stress" in small[1]:
             sv = small[1]
             status += (f"\nToo few levels for the yield fit (it needs two on each side of the "
@@ -231,10 +236,12 @@ strength means the same in each; they differ in how they rank other load cases, 
 crack: `bem` through the critical point of the BEM stress field, normal to sigma_1 there;
 `average` and `octahedral` through the centroid along the most compressive direction of the
 average stress; `max-force` through the centroid along the largest force. Each row is
-the criterion of the commit its run used (`figures/breakage_packings.csv`): the `bem`
-packing run started before the `bem` criterion moved from the paper's load rule over the
-trusted core to Hertz patches over the core (commit 6f26b5e), so its row is the paper-rule
-criterion; section 1's `bem` row was run after it.
+the criterion of the commit its run used (`figures/breakage_packings.csv`; `bem`: Hertz
+patches, sigma_1 over the core, breakage.md 2). The run lines:
+
+""" + "\n".join(f"- {n[len('criteria-'):]}: {commit(r.record)}; {when(r.record)}."
+                for n, (r, v) in packs.items()
+                if n.startswith("criteria-") and not n.endswith("ranks")) + f"""
 
 {TABLE.replace('| run |', '| criterion |')}
 """ + "\n".join(rows) + """

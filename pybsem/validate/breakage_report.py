@@ -79,9 +79,15 @@ def _when(rec):
     if rec.get("end") is None:
         return f"started {rec['start']}, still running or killed without a record of its end"
     state = "" if rec["returncode"] == 0 else f", stopped (exit {rec['returncode']})"
-    return (f"{rec['start']} - {rec['end'][11:]}, {rec['wall_s'] / 60:.1f} min wall on "
-            f"{rec['ranks']} rank{'s' if rec['ranks'] > 1 else ''}{state}, load average "
-            f"{rec['load_average']:.0f} on the 2 cores (the larger of start and end)")
+    cpu = (f"{rec['cpu_s_per_rank'] / 60:.1f} min of CPU per rank, "
+           if rec.get("cpu_s_per_rank") else "")
+    parts = rec.get("parts") or []
+    resumed = (f" in {len(parts)} parts (resumed from its restart: "
+               + "; ".join(f"{p['start'][11:16]}-{(p['end'] or '?' * 16)[11:16]}"
+                           for p in parts) + ")" if len(parts) > 1 else "")
+    return (f"{rec['start']} - {rec['end'][11:]}{resumed}, {cpu}{rec['wall_s'] / 60:.1f} min "
+            f"wall on {rec['ranks']} rank{'s' if rec['ranks'] > 1 else ''}{state}, load "
+            f"average {rec['load_average']:.0f} on the 2 cores (the largest at a start or end)")
 
 
 def _load(kind, runs_dir, name, *args):
