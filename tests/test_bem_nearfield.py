@@ -180,3 +180,46 @@ def test_contacts_are_placed_on_the_circle():
     assert np.allclose(o2, R * d, rtol=0, atol=1e-15)
     beta = arcs.element_arcs(b).start[e2] + xi2 * arcs.element_arcs(b).span[e2]
     assert np.allclose(np.c_[np.cos(beta), np.sin(beta)], d, atol=1e-14)
+
+
+def test_contacts_on_vertex_arcs_any_direction():
+    """Active contacts on the true vertex arcs, at their ends and inside, pushing along the
+    inward normal, along the tangent (the line of action touches the arc) or tilted: each
+    enters at its given point (on the arc), the batched call equals the loop, and the
+    reported imbalance is the data's (moment to 1e-6 of |F| times the size: the quadratic
+    interpolation of the table between its three points on an arc chord)."""
+    oc = octagon()
+    s = pybsem.StressSolver(oc, load_model="point")
+    pts, roles = [], []
+    for v in range(8):
+        n0, n1 = oc.edge_normals[v - 1], oc.edge_normals[v]
+        a0 = math.atan2(n0[1], n0[0])
+        span = (math.atan2(n1[1], n1[0]) - a0) % (2 * np.pi)
+        for t in (0.0, 1e-9, 0.3, 1 - 1e-6, 1.0):
+            phi = a0 + t * span
+            pts.append(oc.vertices[v] + oc.sphero_radius * np.array([math.cos(phi),
+                                                                     math.sin(phi)]))
+            roles.append(("active", v))
+    pts = np.array(pts)
+    k = len(pts)
+    d = pts - oc.vertices[[r[1] for r in roles]]
+    n_in = -d / np.hypot(*d.T)[:, None]
+    tan = np.c_[-n_in[:, 1], n_in[:, 0]]
+    kind = np.arange(k) % 3
+    f = 1e4 * np.where((kind == 0)[:, None], n_in,
+                       np.where((kind == 1)[:, None], tan, n_in + 0.8 * tan))
+    q = np.array([[0.0, 0.0], [0.005, 0.003], [0.0, 0.0195 * math.cos(math.pi / 8) + 5e-4]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loop = np.array([s.stress(q, forces=f[i:i + 1], at=pts[i:i + 1], roles=[roles[i]])
+                         for i in range(k)])
+        many, info = s.stress_many(q, forces=f, at=pts, roles=roles, particle=np.arange(k),
+                                   return_info=True)
+    assert np.isfinite(many).all()
+    assert np.abs(many - loop).max() <= 1e-12 * np.abs(loop).max()
+    cl = s._contact_set(f, pts, np.arange(k), k, roles, None, None)
+    assert np.abs(cl.origins - pts).max() < 1e-12
+    scale = 1e4 * s.boundary.size
+    for i in info:                                     # measured 4e-7 of the scale at most
+        assert np.abs(i.force - i.contact_force).max() < 1e-9 * 1e4
+        assert abs(i.moment - i.contact_moment) < 1e-6 * scale
