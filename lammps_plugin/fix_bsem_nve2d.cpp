@@ -15,6 +15,7 @@
 #include "utils.h"
 
 #include <cmath>
+#include <sched.h>
 #include <string>
 
 using namespace LAMMPS_NS;
@@ -186,7 +187,18 @@ void FixBsemNVE2D::start_displacement_check(double smax_local, int imax)
 
 void FixBsemNVE2D::finish_displacement_check()
 {
-  if (disp_req != MPI_REQUEST_NULL) MPI_Wait(&disp_req, MPI_STATUS_IGNORE);
+  if (disp_req != MPI_REQUEST_NULL) {
+    // MPI_Test and sched_yield rather than MPI_Wait: on a machine with more runnable
+    // processes than cores MPI_Wait's busy wait kept the core from the rank it waited for
+    // (2 ranks, N = 400, load 4: 0.04-0.15 M particle-steps/s against 0.7-2.3 with the
+    // yield, 0.1-1.2 with the blocking MPI_Allreduce)
+    int done = 0;
+    MPI_Test(&disp_req, &done, MPI_STATUS_IGNORE);
+    while (!done) {
+      sched_yield();
+      MPI_Test(&disp_req, &done, MPI_STATUS_IGNORE);
+    }
+  }
   const double amin = fshape->min_sphero_radius(), wmin = fshape->min_width();
   const double s2 = 2.0 * disp_out.value;
   const bool bad = s2 > 0.5 * wmin;
