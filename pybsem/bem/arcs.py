@@ -21,7 +21,11 @@ follow the true surface here (``docs/bem.md``, section 10):
    (``alpha``, ``beta`` the polar angles of the source and the field point about the
    centre). Other sources: ``t_R = (2/pi) (F . x)(x . n) x / r^4`` with Gauss-Legendre
    panels graded towards the arc piece's closest point (breakpoints at ``D (1, 2, 4,
-   ...)`` from it, ``D`` the distance: the rule of :mod:`pybsem.bem.kernels`).
+   ...)`` from it, ``D`` the distance: the rule of :mod:`pybsem.bem.kernels`). The chord
+   carries ``t_R`` at its point of the same angle per unit *chord* length (the arc
+   piece's integrals over ``J = rho dphi / L``, the ratio of the arc's length to the
+   chord's): the exact remainder field has that traction on the chord, up to the terms
+   of item 3 and the sagitta's offset.
 3. **The normal of the traction.** The exact remainder field ``sigma_R`` satisfies
    ``sigma_R . n = t_R`` with the arc's normal ``n``; restricted to the chord polygon it
    has the traction ``sigma_R . n_h = t_R + sigma_R . (n_h - n)`` on a chord of normal
@@ -29,7 +33,8 @@ follow the true surface here (``docs/bem.md``, section 10):
    angle to the arc (``+-dphi/2``: 2 % of the stress on the boundary of the 1 mm disk);
    the second term is added with ``sigma_R`` of the first term's BEM solution
    (:func:`curvature_correction`, two Gauss points per chord, its mean and first
-   Legendre moment; one step leaves ``O(dphi^2)``).
+   Legendre moment), then once more with ``sigma_R`` of the corrected traction
+   (:data:`CORRECTION_STEPS`: each step leaves the previous one's error times ``dphi``).
 
 The stress is then ``sum_c sigma_c(p) + sigma_R(p)``, the Flamant fields at the given
 points ``p`` (the true surface), ``sigma_R`` on the BEM boundary for points between an arc
@@ -298,6 +303,11 @@ def remainder_table(solver):
     cur = arcs.curved
     ef[:, cur], em[:, cur] = af[:, cur], am[:, cur]
     T = np.ascontiguousarray(loads.element_tractions(b, ef, em).T)   # (4N, 6N)
+    # per unit chord length: the chord carries t_R at its point of the same angle
+    J = arcs.radius[cur] * arcs.span[cur] / b.lengths[cur]
+    for off in (0, 2 * N):
+        T[off + 2 * cur] /= J[:, None]
+        T[off + 2 * cur + 1] /= J[:, None]
     T = curvature_correction(solver, T)
     # each column carries exactly its force and the force's moment about the origin
     net = np.vstack([unit.T, src[:, 0] * unit[:, 1] - src[:, 1] * unit[:, 0]])
@@ -328,13 +338,19 @@ def exact_resultants(solver, T, net):
 # ---------------------------------------------------------------------------------------
 # 3. the normal of the chords
 # ---------------------------------------------------------------------------------------
-def curvature_correction(solver, T):
+#: fixed-point steps of :func:`curvature_correction` (each leaves the previous step's error
+#: times the chords' angle to the arc)
+CORRECTION_STEPS = 2
+
+
+def curvature_correction(solver, T, steps=None):
     """Remainder tractions ``T`` (4N, q: means then linear parts per column) plus
     ``sigma_R . (n_h - n)`` on every chord of an arc (module docstring, item 3):
-    ``sigma_R`` the BEM stress of ``T`` at two Gauss points of the chord (1e-6 of its
-    length inside), ``n`` the arc's normal at the point of the same angle; the
-    correction's mean and first Legendre moment (exact for a quadratic integrand) are
-    added to the chord's."""
+    ``sigma_R`` the BEM stress of the corrected ``T`` of the previous step (the first:
+    of ``T``) at two Gauss points of the chord (1e-6 of its length inside), ``n`` the
+    arc's normal at the point of the same angle; the correction's mean and first Legendre
+    moment (exact for a quadratic integrand) are added to the chord's."""
+    steps = CORRECTION_STEPS if steps is None else int(steps)
     b = solver.boundary
     arcs = element_arcs(b)
     cur = arcs.curved
@@ -347,13 +363,15 @@ def curvature_correction(solver, T):
     beta = arcs.start[cur, None] + _G2[None, :] * arcs.span[cur, None]
     dn = nh[:, None, :] - np.stack([np.cos(beta), np.sin(beta)], axis=-1)   # (c, 2, 2)
     K, K1 = solver._stress_operators(q)
-    s = (K @ T[:2 * N] + K1 @ T[2 * N:]).reshape(cur.size, 2, 3, -1)
-    tx = s[:, :, 0] * dn[..., 0, None] + s[:, :, 2] * dn[..., 1, None]     # (c, 2, q)
-    ty = s[:, :, 2] * dn[..., 0, None] + s[:, :, 1] * dn[..., 1, None]
     lg = (2.0 * _G2 - 1.0)[None, :, None]
-    out = np.array(T, copy=True)
-    out[2 * cur] += tx.mean(1)
-    out[2 * cur + 1] += ty.mean(1)
-    out[2 * N + 2 * cur] += 1.5 * (tx * lg).sum(1)
-    out[2 * N + 2 * cur + 1] += 1.5 * (ty * lg).sum(1)
+    out = T
+    for _ in range(steps):
+        s = (K @ out[:2 * N] + K1 @ out[2 * N:]).reshape(cur.size, 2, 3, -1)
+        tx = s[:, :, 0] * dn[..., 0, None] + s[:, :, 2] * dn[..., 1, None]  # (c, 2, q)
+        ty = s[:, :, 2] * dn[..., 0, None] + s[:, :, 1] * dn[..., 1, None]
+        out = np.array(T, copy=True)
+        out[2 * cur] += tx.mean(1)
+        out[2 * cur + 1] += ty.mean(1)
+        out[2 * N + 2 * cur] += 1.5 * (tx * lg).sum(1)
+        out[2 * N + 2 * cur + 1] += 1.5 * (ty * lg).sum(1)
     return out
