@@ -176,3 +176,24 @@ def test_runs_need_the_checkouts_inputs(tmp_path, monkeypatch, capsys):
                  "--only", "compression"]) == 2
     assert "compression1d.in not found" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists() and not (tmp_path / "docs").exists()
+
+
+def test_sections_without_runs_are_carried_over(tmp_path):
+    """A page regenerated from some of its runs keeps the sections 1 and 2 whose runs are
+    not in the runs directory (their text and CSVs), with a note saying so."""
+    from pybsem.validate.breakage import Plan, crush_runs
+    from pybsem.validate.breakage_report import write_report
+
+    out = tmp_path / "docs"
+    (out / "figures").mkdir(parents=True)
+    (out / "figures" / "breakage_weibull.csv").write_text("diameter\n0.04\n")
+    (out / "breakage-validation.md").write_text(
+        "# head\n\n## 1. Deterministic single particle\n\nlevel 21 kept\n\n"
+        "## 2. Weibull statistics\n\nm = 2.999 kept\n\n## 3. One-dimensional compression\n\nold\n")
+    plan = Plan()
+    page = write_report(plan, crush_runs(plan), tmp_path / "runs", out).read_text()
+    assert "level 21 kept" in page and "m = 2.999 kept" in page and "\nold\n" not in page
+    assert page.count("carried over") == 2
+    assert (out / "figures" / "breakage_weibull.csv").read_text() == "diameter\n0.04\n"
+    again = write_report(plan, crush_runs(plan), tmp_path / "runs", out).read_text()
+    assert again.count("carried over") == 2 and page.index("## 3.") < page.index("## 4.")

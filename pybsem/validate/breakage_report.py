@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 import math
 from pathlib import Path
 
@@ -140,7 +141,8 @@ def _single_section(plan, runs_dir, figs, notes):
                                         "mass_change", "screened_levels"], rows)
     verdict = (f"Level 21, crack along the loading diameter, equal halves (to 1e-12), mass kept "
                f"(to 1e-12), criterion within 1 % of the Brazilian stress: "
-               + ("holds for every criterion run." if not failed else
+               + ("no run to check." if not lines else
+                  "holds for every criterion run." if not failed else
                   f"**does not hold** for {', '.join(failed)}."))
     return lines + ["", verdict], (records[0] if records else None)
 
@@ -300,8 +302,15 @@ def write_report(plan, runs, runs_dir, out, quick=False) -> Path:
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     notes = []
-    single = _single_section(plan, runs_dir, figs, notes)
-    stats, slope = _weibull_section(plan, runs_dir, figs, notes)
+    page = out / "breakage-validation.md"
+    # sections 1 and 2 whose runs are not in runs_dir keep their text, figures and CSVs of
+    # the page being rewritten (a page regenerated from some of its runs: "its parts")
+    old = _sections(page.read_text()) if page.exists() else {}
+    keep = {k for k, prefix in ((1, "single-"), (2, "weibull-")) if k in old
+            and not any((runs_dir / n / "run.json").exists() for n, _, _ in runs
+                        if n.startswith(prefix))}
+    single = (([], None) if 1 in keep else _single_section(plan, runs_dir, figs, notes))
+    stats, slope = (([], None) if 2 in keep else _weibull_section(plan, runs_dir, figs, notes))
     packs = {}
     for name, _, _ in runs:
         if name.startswith(("compression", "criteria")):
@@ -329,6 +338,27 @@ def write_report(plan, runs, runs_dir, out, quick=False) -> Path:
           for n, (r, v) in packs.items()])
     text = page_text(plan, quick, single, stats, slope, packs, records, notes, _commit, _when,
                      _fit_range(plan), mcdowell_slope)
-    page = out / "breakage-validation.md"
+    if keep:
+        new = _sections(text)
+        for k in keep:
+            new[k] = (old[k].rstrip("\n") + "\n\n(This section is carried over from the page "
+                      "as it was before this regeneration: its runs are not in the runs "
+                      "directory used.)\n\n" if "carried over" not in old[k] else old[k])
+        text = "".join(new[k] for k in sorted(new))
     atomic_write_text(page, text)
     return page
+
+
+def _sections(text):
+    """{0: the head, 1: '## 1. ...' to before '## 2.', ...}; later '## ' parts (limits,
+    missing runs) follow as 5, 6, ... in their order."""
+    parts = re.split(r"(?m)^(?=## )", text)
+    out, extra = {0: parts[0]}, 5
+    for part in parts[1:]:
+        m = re.match(r"## (\d+)\.", part)
+        if m and int(m.group(1)) < 5:
+            out[int(m.group(1))] = part
+        else:
+            out[extra] = part
+            extra += 1
+    return out
