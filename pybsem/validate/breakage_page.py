@@ -164,10 +164,11 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
             f"~ d^(-2/m), a fractal grading leaves e ~ d_min^(2 - D_f)) predicts a slope "
             f"-(2 - D_f) m / 2 = {mcdowell(v['df_mass'], plan.m):.3f} for the measured D_f.")
     two = packs.get(f"criteria-{plan.criterion}-2ranks")
-    ranks = ("\nOn 2 ranks: not run to a result (measured 2026-12-18 06:33-06:38 UTC on the "
-             "oversubscribed cores, two MPI ranks waited on each other: the 196-grain scene ran "
-             "8 500 steps in 85 s on 2 ranks, 10 ms per step, while a 1-rank run beside it took "
-             "2.7 ms per step). ")
+    ranks = ("\nOn 2 ranks: no run in the runs directory (`criteria-" + plan.criterion
+             + "-2ranks`, the statistics on 1 and 2 ranks, needs both shared cores at once; an "
+             "attempt on 2026-12-18 06:33-06:38 UTC on the oversubscribed cores found two MPI "
+             "ranks waiting on each other: the 196-grain scene ran 8 500 steps in 85 s on 2 "
+             "ranks, 10 ms per step, while a 1-rank run beside it took 2.7 ms per step). ")
     if two and small:
         ranks = ("\nThe same statistics on 1 and 2 ranks, on the smaller scene of section 4 "
                  f"({plan.criterion}):\n\n{TABLE}\n{_pack_row('1 rank', small[1], small[0])}\n"
