@@ -11,7 +11,8 @@ solver's traction-to-stress operator at the points.
 - ``hertz``: ``t_R`` is integrated per contact (the patch size depends on the force), for
   all strips of all particles in one compiled loop (:mod:`pybsem.bem.patches`), and
   multiplies the whole of ``K``: per particle O(elements x patch nodes) for ``t_R`` and
-  O(points x elements) for the product.
+  O(points x elements) for the product. Strips of contacts on arcs (a disk, a vertex
+  arc) lie on the true arc (:mod:`pybsem.bem.arcs`, item 4), one compiled call per strip.
 
 All forces here are per unit thickness (N/m).
 """
@@ -55,6 +56,10 @@ class ContactLoads:
         self.n_particles = int(n_particles)
         self.origins, self.elements, self.xi, self.moved = loads.place_contacts(
             boundary, self.forces, self.at, backend=backend)
+        #: unit tangent and outward normal of the surface at each origin (the element's;
+        #: the arc's after :func:`pybsem.bem.arcs.place_on_arcs`)
+        self.tangents = boundary.tangents[self.elements]
+        self.normals = boundary.normals[self.elements]
 
     def data_imbalance(self):
         """Per particle: (net force (k, 2), net moment (k,) about the origin at the given
@@ -115,60 +120,101 @@ def point_stress(cl, points, R, n_elements, backend="numba"):
 
 def hertz_patches(cl, boundary, R_star, E_star, mu):
     """Strips of every contact as arrays ``(contact, w, p0, q0)``, one row per strip
-    (:func:`pybsem.bem.patches.hertz_strip_arrays`); contacts without a compressive
-    normal force stay point forces (the returned mask)."""
-    n = boundary.normals[cl.elements]
-    t = boundary.tangents[cl.elements]
-    P = -(cl.forces * n).sum(1)
-    Q = (cl.forces * t).sum(1)
+    (:func:`pybsem.bem.patches.hertz_strip_arrays`), in the surface's frame at the
+    contact (``cl.tangents``, ``cl.normals``); contacts without a compressive normal
+    force stay point forces (the returned mask)."""
+    P = -(cl.forces * cl.normals).sum(1)
+    Q = (cl.forces * cl.tangents).sum(1)
     c, w, p0, q0, point = hertz_strip_arrays(P, Q, R_star, E_star, mu)
     return (c, w, p0, q0), point
 
 
-def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=None):
+def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=None,
+                    solver=None):
     """``hertz`` model: remainder tractions (k, 4N), Pa (means and linear parts,
-    :func:`pybsem.bem.loads.element_tractions`), every strip of every particle in one
-    call (:func:`pybsem.bem.patches.strip_element_forces_many`)."""
+    :func:`pybsem.bem.loads.element_tractions`): the strips on straight elements of every
+    particle in one call (:func:`pybsem.bem.patches.strip_element_forces_many`), those
+    on arc elements on the true arcs (:func:`pybsem.bem.arcs.strip_arc_forces`, with the
+    chords' normal correction of ``solver``, needed then)."""
     b = boundary
     (c, w, p0, q0), point = patches if patches is not None else \
         hertz_patches(cl, b, R_star, E_star, mu)
-    ef, em = strip_element_forces_many(b, cl.origins[c], cl.elements[c], w, p0, q0,
-                                       cl.particle[c], cl.n_particles, backend)
-    if np.any(point):
-        o = cl.origins[point]
-        f1, m1 = loads.point_element_forces(b, o, cl.forces[point], backend=backend,
+    on_arc = arcs.element_arcs(b).group[cl.elements] >= 0
+    flat = ~on_arc[c]
+    ef, em = strip_element_forces_many(b, cl.origins[c[flat]], cl.elements[c[flat]],
+                                       w[flat], p0[flat], q0[flat], cl.particle[c[flat]],
+                                       cl.n_particles, backend)
+    pf = point & ~on_arc
+    if np.any(pf):
+        o = cl.origins[pf]
+        f1, m1 = loads.point_element_forces(b, o, cl.forces[pf], backend=backend,
                                             moments=True)
         m1 *= loads.linear_weights(b, o)[:, :, None]
-        np.add.at(ef, cl.particle[point], f1)
-        np.add.at(em, cl.particle[point], m1)
-    return loads.element_tractions(b, ef, em)
+        np.add.at(ef, cl.particle[pf], f1)
+        np.add.at(em, cl.particle[pf], m1)
+    T = loads.element_tractions(b, ef, em)
+    if np.any(on_arc):
+        if solver is None:
+            raise ValueError("hertz contacts on arcs need the solver (its correction of "
+                             "the chords' normal)")
+        k, N = cl.n_particles, b.n_elements
+        af, am = np.zeros((k, N, 2)), np.zeros((k, N, 2))
+        for i in np.nonzero(~flat)[0]:
+            j = c[i]
+            f1, m1 = arcs.strip_arc_forces(b, cl.origins[j], int(cl.elements[j]),
+                                           cl.tangents[j], cl.normals[j], float(w[i]),
+                                           float(p0[i]), float(q0[i]))
+            af[cl.particle[j]] += f1
+            am[cl.particle[j]] += m1
+        pa = point & on_arc
+        if np.any(pa):
+            f1, m1 = arcs.point_arc_forces(b, cl.origins[pa], cl.forces[pa],
+                                           cl.elements[pa])
+            np.add.at(af, cl.particle[pa], f1)
+            np.add.at(am, cl.particle[pa], m1)
+        net = np.zeros((3, k))
+        f, o = cl.forces[on_arc], cl.origins[on_arc]
+        np.add.at(net[0], cl.particle[on_arc], f[:, 0])
+        np.add.at(net[1], cl.particle[on_arc], f[:, 1])
+        np.add.at(net[2], cl.particle[on_arc], o[:, 0] * f[:, 1] - o[:, 1] * f[:, 0])
+        T = T + arcs.strip_arc_tractions(solver, af, am, net,
+                                         solver._correction_operators())
+    return T
 
 
-def hertz_stress(cl, boundary, points, K, K1, R_star, mu, E_star, backend="numba"):
+def hertz_stress(cl, boundary, points, K, K1, R_star, mu, E_star, backend="numba",
+                 solver=None, given=None):
     """``hertz`` model: stresses (k, 3m) and the remainder tractions (k, 4N); ``K``, ``K1``
-    the stress operators of the mean and linear traction modes."""
+    the stress operators of the mean and linear traction modes at ``points``. The
+    particular fields of contacts on arcs are evaluated at the ``given`` points (the true
+    surface, as the ``point`` model does; default ``points``), the others at
+    ``points``."""
     b = boundary
     k, N2 = cl.n_particles, 2 * b.n_elements
     strips, point = hertz_patches(cl, b, R_star, E_star, mu)
-    T = hertz_tractions(cl, b, R_star, mu, E_star, backend, (strips, point))
+    T = hertz_tractions(cl, b, R_star, mu, E_star, backend, (strips, point), solver)
     sigma = T[:, :N2] @ K.T + T[:, N2:] @ K1.T
-    if np.any(point):
-        sigma += halfplane.flamant_stress_groups(points, cl.origins[point],
-                                                 cl.forces[point], cl.particle[point], k,
-                                                 backend).reshape(k, -1)
+    on_arc = arcs.element_arcs(b).group[cl.elements] >= 0
     c, w, p0, q0 = strips
-    if c.size:
-        e = cl.elements[c]
-        sigma += halfplane.strip_stress_groups(points, cl.origins[c], b.tangents[e],
-                                               -b.normals[e], w, p0, q0, cl.particle[c], k,
-                                               backend).reshape(k, -1)
+    for where, x in ((~on_arc, points), (on_arc, points if given is None else given)):
+        pc = point & where
+        if np.any(pc):
+            sigma += halfplane.flamant_stress_groups(x, cl.origins[pc], cl.forces[pc],
+                                                     cl.particle[pc], k,
+                                                     backend).reshape(k, -1)
+        i = where[c]
+        if np.any(i):
+            ci = c[i]
+            sigma += halfplane.strip_stress_groups(x, cl.origins[ci], cl.tangents[ci],
+                                                   -cl.normals[ci], w[i], p0[i], q0[i],
+                                                   cl.particle[ci], k,
+                                                   backend).reshape(k, -1)
     return sigma, T
 
 
 def hertz_half_widths(cl, boundary, R_star, E_star):
     """Hertz half-width of every contact (0 where it stays a point force), m."""
-    n = boundary.normals[cl.elements]
-    P = -(cl.forces * n).sum(1)
+    P = -(cl.forces * cl.normals).sum(1)
     return np.where(P > 0, halfplane.hertz_half_width(P, np.asarray(R_star, float),
                                                       E_star), 0.0)
 
@@ -235,7 +281,7 @@ class ContactModelMethods:
         if roles is not None:
             coupling.parse_roles(roles, f.shape[0], vertices, edges)      # validation
         cl = ContactLoads(self.boundary, f / self.thickness, q, pid, k, self.backend)
-        if self.load_model == "point":      # on the true arcs, not their chords
+        if self.load_model in ("point", "hertz"):   # on the true arcs, not their chords
             arcs.place_on_arcs(self.boundary, cl)
         return cl
 
@@ -262,7 +308,7 @@ class ContactModelMethods:
             Rs, mu_ = self._hertz_args(R_star, mu)
             sigma, T = hertz_stress(cl, self.boundary, x, self._operator(p, key),
                                     self._operator_linear(p, key), Rs, mu_, self.E_star,
-                                    self.backend)
+                                    self.backend, self, p)
             v = T @ self._E_linear().T
         return sigma, self._contact_imbalances(cl, v)
 
@@ -272,6 +318,15 @@ class ContactModelMethods:
         return [imbalance.make_imbalance(th * v[i], th * float(mag[i]), self.boundary.size,
                                          th * cf[i], th * float(cm[i]))
                 for i in range(cl.n_particles)]
+
+    #: the stress operators of the chords' normal correction (hertz contacts on arcs)
+    _arc_ops = None
+
+    def _correction_operators(self):
+        """:func:`pybsem.bem.arcs.correction_operators`, computed once."""
+        if self._arc_ops is None:
+            self._arc_ops = arcs.correction_operators(self)
+        return self._arc_ops
 
     def _E_linear(self):
         """Net force and moment (3, 4N) of a load ``[t_mean, t_lin]``."""
@@ -322,5 +377,5 @@ class ContactModelMethods:
         else:
             Rs, mu_ = self._hertz_args(R_star, mu)
             v = hertz_tractions(cl, self.boundary, Rs, mu_, self.E_star,
-                                self.backend) @ self._E_linear().T
+                                self.backend, solver=self) @ self._E_linear().T
         return self._contact_imbalances(cl, v)[0]

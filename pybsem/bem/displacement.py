@@ -116,13 +116,13 @@ class DisplacementMethods:
             Rs, mu_ = self._hertz_args(R_star, mu)
             (c, w, p0, q0), point = hertz_patches(cl, b, Rs, self.E_star, mu_)
             T = hertz_tractions(cl, b, Rs, mu_, self.E_star, self.backend,
-                                ((c, w, p0, q0), point))
-            e = cl.elements[c]
-            u = hpu.strip_displacement(x, cl.origins[c], b.tangents[e], -b.normals[e], w,
+                                ((c, w, p0, q0), point), self)
+            u = hpu.strip_displacement(x, cl.origins[c], cl.tangents[c], -cl.normals[c], w,
                                        p0, q0, *args) if c.size else 0.0
         self._check_imbalance(self._contact_imbalances(cl, T @ self._E_linear().T)[0])
-        e = cl.elements[point]
+        # the half-plane of a point force: its element's (point), the surface's (hertz)
+        inw = -(b.normals[cl.elements] if self.load_model == "point" else cl.normals)
         u = u + hpu.flamant_displacement(x, cl.origins[point], cl.forces[point],
-                                         -b.normals[e], *args)
+                                         inw[point], *args)
         K, K1 = self._displacement_operators(p, key)
         return (K @ T[0, :N2] + K1 @ T[0, N2:]).reshape(-1, 2) + u
