@@ -451,3 +451,54 @@ def test_strip_stress_twins_agree():
     a = hp.strip_stress_groups(*args, backend="numba")
     b = hp.strip_stress_groups(*args, backend="numpy")
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13 * np.abs(b).max())
+
+
+def _hertz_on_disk(R, P, n, pts, model="hertz"):
+    """Stress of a disk of n elements (the loads mid-chord) under diametral loads P."""
+    s = pybsem.StressSolver(pybsem.Disk(R, n, rotation=np.pi / 2 + np.pi / n),
+                            load_model=model, R_star=R / 2, warn_imbalance=None)
+    sig, info = s.stress(pts, forces=[[0, -P], [0, P]], at=[[0, R], [0, -R]],
+                         roles="disk", return_info=True)
+    return s, sig, info
+
+
+def test_hertz_model_on_a_disk_puts_the_strips_on_the_circle():
+    """Oracle: the diametral closed form plus, per contact, the half-plane difference of
+    the Hertz strip and the point force (both on the circle's tangent at the contact);
+    it leaves out the disk's part of that difference (the circle leaves the tangent by
+    ``s^2 / (2 R)`` under the patch), measured 3.4e-2 of S in the band 0.5-2 mm under a
+    contact (where the stress is 0.6-15 S) and 1e-3 of S >= 5 mm deep at 126 and 504
+    elements alike; and the convergence from 126 to 504 elements. Measured with the
+    strips on the true circle: 3.4e-2 / 9.8e-4 of S against the oracle, 1.3e-2 / 5.0e-5
+    between 126 and 504 elements; with the strips on the chords (6 um inside the circle,
+    before): 0.46 / 8.6e-3 and 0.41 / 7.1e-3."""
+    R, P = 0.02, 2.5e4
+    S = P / (np.pi * R)
+    rng = np.random.default_rng(3)
+    z = rng.uniform(5e-4, 2e-3, 200)
+    x = rng.uniform(-1e-3, 1e-3, 200)
+    near = np.c_[x, R - z]
+    r = np.sqrt(rng.uniform(0, 1, 400)) * (R - 5e-3)
+    t = rng.uniform(0, 2 * np.pi, 400)
+    pts = np.r_[near, np.c_[r * np.cos(t), r * np.sin(t)]]
+    s, sig, info = _hertz_on_disk(R, P, 126, pts)
+    _, fine, _ = _hertz_on_disk(R, P, 504, pts)
+    b, p0, _ = loads.hertz_strips(P, 0.0, R / 2, s.E_star, s.mu)[0]
+    assert 3e-4 < b < 4e-4
+    ex = _diametral(pts[:, 0], pts[:, 1], R, P)
+    for sign in (1.0, -1.0):
+        o, t, inw = np.array([0.0, sign * R]), np.array([-sign, 0.0]), np.array([0.0, -sign])
+        ex += hp.strip_stress(pts, o[None], t[None], inw[None], b, p0, 0.0)
+        ex -= hp.flamant_stress(pts, o[None], (inw * P)[None])
+    e = np.abs(sig - ex).max(1) / S
+    assert e[:200].max() < 5e-2 and e[200:].max() < 2e-3
+    d = np.abs(sig - fine).max(1) / S
+    assert d[:200].max() < 2.5e-2 and d[200:].max() < 2e-4
+    assert info.relative < 1e-9 and abs(info.contact_moment) < 1e-9
+    # stress_many of two sets equals the single calls
+    many = s.stress_many(pts, forces=[[0, -P], [0, P], [0, -0.5 * P], [0, 0.5 * P]],
+                         at=[[0, R], [0, -R]] * 2, roles="disk", particle=[0, 0, 1, 1])
+    np.testing.assert_allclose(many[0], sig, rtol=1e-12, atol=1e-9 * S)
+    half = s.stress(pts, forces=[[0, -0.5 * P], [0, 0.5 * P]], at=[[0, R], [0, -R]],
+                    roles="disk")
+    np.testing.assert_allclose(many[1], half, rtol=1e-12, atol=1e-9 * S)
