@@ -220,7 +220,7 @@ def _packing_numbers(run, plan):
 def _compression_figures(run, nums, plan, figs):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    ax.loglog(run.stress / 1e6, run.void_ratio, "o-", ms=4, label=f"{run.particles[0]} grains")
+    ax.loglog(run.stress / 1e6, run.void_ratio, "o-", ms=4, label=f"{run.initial_particles} grains")
     if "yield_stress" in nums:
         y = run.yield_fit()
         xs = np.log(run.stress)
@@ -332,7 +332,7 @@ def write_report(plan, runs, runs_dir, out, quick=False) -> Path:
     _csv(figs / "breakage_packings.csv",
          ["run", "grains", "levels", "complete", "particles", "broken", "yield_stress",
           "ncl_slope", "df_number", "df_mass", "mass_change", "lost", "commit"],
-         [[n, int(r.particles[0]), v["levels"], v["complete"], v["particles"], v["broken"],
+         [[n, int(r.initial_particles), v["levels"], v["complete"], v["particles"], v["broken"],
            v.get("yield_stress", ""), v.get("ncl_slope", ""), v.get("df_number", ""),
            v.get("df_mass", ""), v["mass_change"], v["lost"], _commit(r.record)]
           for n, (r, v) in packs.items()])
