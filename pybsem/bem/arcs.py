@@ -202,8 +202,53 @@ def arc_points(boundary, elements, xi):
 # 2. the remainder traction on the arcs
 # ---------------------------------------------------------------------------------------
 @numba.njit(cache=True)
+def _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left):
+    """Panel ends on the arc piece ``[a0, a0 + sp]`` of the circle ``(c, r)`` for a source
+    at ``o`` off the circle, as relative angles in ``[0, sp]`` written to ``bp`` (80,):
+    one panel when the piece is short beside the distance ``D`` from ``o`` to its closest
+    point ``bs``, else ends at ``bs -+ D/r, 2 D/r, 4 D/r, ...`` (graded towards ``bs``);
+    ``left`` (40,) is work space. Returns the number of ends."""
+    two_pi = 2.0 * math.pi
+    alpha = math.atan2(oy - cy, ox - cx)
+    rel = (alpha - a0 + math.pi) % two_pi - math.pi
+    bs = min(max(rel, 0.0), sp)
+    yx = cx + r * math.cos(a0 + bs)
+    yy = cy + r * math.sin(a0 + bs)
+    D = max(math.hypot(yx - ox, yy - oy), 1e-12 * r)
+    if D >= 2.0 * r * sp:
+        bp[0] = 0.0
+        bp[1] = sp
+        nb = 2
+    else:
+        step = D / r
+        nl = 0
+        s = step
+        while bs - s > 0.0 and nl < 39:
+            left[nl] = bs - s
+            nl += 1
+            s *= 2.0
+        bp[0] = 0.0
+        nb = 1
+        for k in range(nl - 1, -1, -1):
+            bp[nb] = left[k]
+            nb += 1
+        if bs > 0.0 and bs < sp:
+            bp[nb] = bs
+            nb += 1
+        s = step
+        while bs + s < sp and nb < 78:
+            bp[nb] = bs + s
+            nb += 1
+            s *= 2.0
+        bp[nb] = sp
+        nb += 1
+    return nb
+
+
+@numba.njit(cache=True)
 def _arc_loop(src, frc, sgroup, elems, group, C, rho, start, span, xg, wg, out, mom):
     two_pi = 2.0 * math.pi
+    left = np.empty(40)
     for c in range(src.shape[0]):
         ox, oy = src[c, 0], src[c, 1]
         fx, fy = frc[c, 0], frc[c, 1]
@@ -221,39 +266,7 @@ def _arc_loop(src, frc, sgroup, elems, group, C, rho, start, span, xg, wg, out, 
                 bp[1] = sp
                 nb = 2
             else:
-                rel = (alpha - a0 + math.pi) % two_pi - math.pi
-                bs = min(max(rel, 0.0), sp)
-                yx = cx + r * math.cos(a0 + bs)
-                yy = cy + r * math.sin(a0 + bs)
-                D = max(math.hypot(yx - ox, yy - oy), 1e-12 * r)
-                if D >= 2.0 * r * sp:
-                    bp[0] = 0.0
-                    bp[1] = sp
-                    nb = 2
-                else:
-                    step = D / r
-                    left = np.empty(40)
-                    nl = 0
-                    s = step
-                    while bs - s > 0.0 and nl < 39:
-                        left[nl] = bs - s
-                        nl += 1
-                        s *= 2.0
-                    bp[0] = 0.0
-                    nb = 1
-                    for k in range(nl - 1, -1, -1):
-                        bp[nb] = left[k]
-                        nb += 1
-                    if bs > 0.0 and bs < sp:
-                        bp[nb] = bs
-                        nb += 1
-                    s = step
-                    while bs + s < sp and nb < 78:
-                        bp[nb] = bs + s
-                        nb += 1
-                        s *= 2.0
-                    bp[nb] = sp
-                    nb += 1
+                nb = _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left)
             for k in range(nb - 1):
                 lo, hi = bp[k], bp[k + 1]
                 if hi - lo <= 0.0:
@@ -454,40 +467,7 @@ def _flamant_on_arc(ox, oy, fx, fy, cx, cy, r, a0, sp, xg, wg, bp, left, acc):
     moment in the angle to ``acc`` (fx, fy, mx, my): the general branch of
     :func:`_arc_loop` (panels graded towards the piece's closest point), ``bp`` (80,)
     and ``left`` (40,) its work arrays."""
-    two_pi = 2.0 * math.pi
-    alpha = math.atan2(oy - cy, ox - cx)
-    rel = (alpha - a0 + math.pi) % two_pi - math.pi
-    bs = min(max(rel, 0.0), sp)
-    yx = cx + r * math.cos(a0 + bs)
-    yy = cy + r * math.sin(a0 + bs)
-    D = max(math.hypot(yx - ox, yy - oy), 1e-12 * r)
-    if D >= 2.0 * r * sp:
-        bp[0] = 0.0
-        bp[1] = sp
-        nb = 2
-    else:
-        step = D / r
-        nl = 0
-        s = step
-        while bs - s > 0.0 and nl < 39:
-            left[nl] = bs - s
-            nl += 1
-            s *= 2.0
-        bp[0] = 0.0
-        nb = 1
-        for k in range(nl - 1, -1, -1):
-            bp[nb] = left[k]
-            nb += 1
-        if bs > 0.0 and bs < sp:
-            bp[nb] = bs
-            nb += 1
-        s = step
-        while bs + s < sp and nb < 78:
-            bp[nb] = bs + s
-            nb += 1
-            s *= 2.0
-        bp[nb] = sp
-        nb += 1
+    nb = _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left)
     for k in range(nb - 1):
         lo, hi = bp[k], bp[k + 1]
         if hi - lo <= 0.0:
