@@ -201,6 +201,57 @@ def costs(bem):
     return [(c, h, t) for (c, h), t in out.items()]
 
 
+def _fem_lines(fem):
+    """The FEM reference's convergence table and the patch-effect table."""
+    lines = ["", "### FEM reference: convergence (max |level - finest| / S per band)",
+              "", "| case | loads | h (mm) | grading | DOF | deep | 2-5 mm | 0.5-2 mm "
+              "| boundary | imbalance (force, moment) |", "|" + "---|" * 10]
+    keys = dict.fromkeys((r["case"], r["loads"], r.get("h"), r.get("grading"))
+                         for r in fem if r["loads"] in ("point", "hertz"))
+    for case, loads, h, g in keys:
+        d = {r["band"]: r for r in fem if (r["case"], r["loads"], r.get("h"),
+                                           r.get("grading")) == (case, loads, h, g)}
+        r0 = d["deep"]
+        lines.append(f"| {case} | {loads} | {h * 1e3:g} | {g:g} | {int(r0['ndof'])} | "
+                     + " | ".join(f"{d[b]['diff_max']:.1e}" if d[b]["diff_max"] > 0
+                                  else "reference" for b in cc.BANDS)
+                     + f" | {r0['imbalance_force']:.0e}, {r0['imbalance_moment']:.0e} |")
+    eff = [r for r in fem if r["loads"] == "patch effect"]
+    if eff:
+        lines += ["", "Point-like loads against true point forces (the patch effect, "
+                  "half-plane estimate, max / S):", "", "| case | "
+                  + " | ".join(cc.BANDS) + " |", "|" + "---|" * (1 + len(cc.BANDS))]
+        for case in dict.fromkeys(r["case"] for r in eff):
+            d = {r["band"]: r["diff_max"] for r in eff if r["case"] == case}
+            lines.append(f"| {case} | " + " | ".join(f"{d[b]:.1e}" for b in cc.BANDS)
+                         + " |")
+    return lines
+
+
+def _self_lines(own):
+    """The BEM against its finer self (`point`, quadratic), with the cut per halving."""
+    L0 = own[0]["reference_length"]
+    lines = ["", f"### BEM against its finer self (`point`, quadratic; max |sigma_L - "
+              f"sigma_{L0 * 1e3:g}mm| / S in %, S the FEM's)", "",
+              "Where the error against the FEM is at the FEM's own accuracy, the "
+              "convergence of the BEM is measured against the BEM at "
+              f"L = {L0 * 1e3:g} mm (the same sample points; its own error is "
+              "included in the finest rows).", "",
+              "| case | L (mm) | deep | 2-5 mm | 0.5-2 mm | boundary | cut per halving "
+              "(deep) |", "|---|---|---|---|---|---|---|"]
+    for case in dict.fromkeys(r["case"] for r in own):
+        hs = sorted({r["element_length"] for r in own if r["case"] == case},
+                    reverse=True)
+        prev = math.nan
+        for h in hs:
+            e = {b: _err(own, case, "point", b, h) for b in cc.BANDS}
+            cut = f"{_cut(prev, e['deep']):.2f}" if _num(prev) else ""
+            lines.append(f"| {case} | {h * 1e3:g} | "
+                         + " | ".join(_pct(e[b]) for b in cc.BANDS) + f" | {cut} |")
+            prev = e["deep"]
+    return lines
+
+
 def section(out="docs"):
     rows = _rows(out, "validation_contacts.csv")
     bem = [r for r in rows if r["reference"] != LUMPED]
@@ -212,28 +263,7 @@ def section(out="docs"):
     models = list(dict.fromkeys(r["model"] for r in bem))
     lines.append("Load models measured: " + ", ".join(f"`{m}`" for m in models) + ".")
     if fem:
-        lines += ["", "### FEM reference: convergence (max |level - finest| / S per band)",
-                  "", "| case | loads | h (mm) | grading | DOF | deep | 2-5 mm | 0.5-2 mm "
-                  "| boundary | imbalance (force, moment) |", "|" + "---|" * 10]
-        keys = dict.fromkeys((r["case"], r["loads"], r.get("h"), r.get("grading"))
-                             for r in fem if r["loads"] in ("point", "hertz"))
-        for case, loads, h, g in keys:
-            d = {r["band"]: r for r in fem if (r["case"], r["loads"], r.get("h"),
-                                               r.get("grading")) == (case, loads, h, g)}
-            r0 = d["deep"]
-            lines.append(f"| {case} | {loads} | {h * 1e3:g} | {g:g} | {int(r0['ndof'])} | "
-                         + " | ".join(f"{d[b]['diff_max']:.1e}" if d[b]["diff_max"] > 0
-                                      else "reference" for b in cc.BANDS)
-                         + f" | {r0['imbalance_force']:.0e}, {r0['imbalance_moment']:.0e} |")
-        eff = [r for r in fem if r["loads"] == "patch effect"]
-        if eff:
-            lines += ["", "Point-like loads against true point forces (the patch effect, "
-                      "half-plane estimate, max / S):", "", "| case | "
-                      + " | ".join(cc.BANDS) + " |", "|" + "---|" * (1 + len(cc.BANDS))]
-            for case in dict.fromkeys(r["case"] for r in eff):
-                d = {r["band"]: r["diff_max"] for r in eff if r["case"] == case}
-                lines.append(f"| {case} | " + " | ".join(f"{d[b]:.1e}" for b in cc.BANDS)
-                             + " |")
+        lines += _fem_lines(fem)
     if bem:
         ks = {r["model"]: int(r["batch_k"]) for r in bem if _num(r.get("batch_k"))}
         ks = ", ".join(f"{m} {k}" for m, k in ks.items()) or "n/a"
@@ -273,25 +303,7 @@ def section(out="docs"):
                                                       for b in cc.BANDS[:3])
                              + f" | {d['deep']['imbalance_moment']:.1e} |")
         if own:
-            L0 = own[0]["reference_length"]
-            lines += ["", f"### BEM against its finer self (`point`, quadratic; max |sigma_L - "
-                      f"sigma_{L0 * 1e3:g}mm| / S in %, S the FEM's)", "",
-                      "Where the error against the FEM is at the FEM's own accuracy, the "
-                      "convergence of the BEM is measured against the BEM at "
-                      f"L = {L0 * 1e3:g} mm (the same sample points; its own error is "
-                      "included in the finest rows).", "",
-                      "| case | L (mm) | deep | 2-5 mm | 0.5-2 mm | boundary | cut per halving "
-                      "(deep) |", "|---|---|---|---|---|---|---|"]
-            for case in dict.fromkeys(r["case"] for r in own):
-                hs = sorted({r["element_length"] for r in own if r["case"] == case},
-                            reverse=True)
-                prev = math.nan
-                for h in hs:
-                    e = {b: _err(own, case, "point", b, h) for b in cc.BANDS}
-                    cut = f"{_cut(prev, e['deep']):.2f}" if _num(prev) else ""
-                    lines.append(f"| {case} | {h * 1e3:g} | "
-                                 + " | ".join(_pct(e[b]) for b in cc.BANDS) + f" | {cut} |")
-                    prev = e["deep"]
+            lines += _self_lines(own)
         for model in [m for m in ("point", "hertz") if m in models] or ["paper"]:
             lines += ["", f"Targets for `{model}`, quadratic, L = 1 mm: deep "
                       f"<= {100 * TARGET_DEEP:g} %, 2-5 mm <= {100 * TARGET_MID:g} %, deep "
