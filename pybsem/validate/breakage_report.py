@@ -80,11 +80,14 @@ def _when(rec):
     if rec.get("end") is None:
         return f"started {rec['start']}, still running or killed without a record of its end"
     state = "" if rec["returncode"] == 0 else f", stopped (exit {rec['returncode']})"
-    cpu = (f"{rec['cpu_s_per_rank'] / 60:.1f} min of CPU per rank, "
-           if rec.get("cpu_s_per_rank") else "")
     parts = rec.get("parts") or []
+    unrecorded = any(p.get("cpu_s_per_rank") is None for p in parts)
+    cpu = (f"{rec['cpu_s_per_rank'] / 60:.1f} min of CPU per rank"
+           + (" in the parts with a record" if unrecorded else "") + ", "
+           if rec.get("cpu_s_per_rank") else "")
     resumed = (f" in {len(parts)} parts (resumed from its restart: "
-               + "; ".join(f"{p['start'][11:16]}-{(p['end'] or '?' * 16)[11:16]}"
+               + "; ".join(f"{p['start'][11:16]}-"
+                           + (p["end"][11:16] if p["end"] else "its end not recorded")
                            for p in parts) + ")" if len(parts) > 1 else "")
     return (f"{rec['start']} - {rec['end'][11:]}{resumed}, {cpu}{rec['wall_s'] / 60:.1f} min "
             f"wall on {rec['ranks']} rank{'s' if rec['ranks'] > 1 else ''}{state}, load "
