@@ -65,10 +65,7 @@ class ContactLoads:
         """Per particle: (net force (k, 2), net moment (k,) about the origin at the given
         contact points, sum of |F| (k,)), N/m."""
         k, pid, f, q = self.n_particles, self.particle, self.forces, self.at
-        cf = np.zeros((k, 2))
-        np.add.at(cf, pid, f)
-        cm = np.zeros(k)
-        np.add.at(cm, pid, q[:, 0] * f[:, 1] - q[:, 1] * f[:, 0])
+        cf, cm = imbalance.net_load(f, q, pid, k)
         mag = np.zeros(k)
         np.add.at(mag, pid, np.hypot(f[:, 0], f[:, 1]))
         return cf, cm, mag
@@ -172,11 +169,9 @@ def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=N
                                            cl.elements[pa])
             np.add.at(af, cl.particle[pa], f1)
             np.add.at(am, cl.particle[pa], m1)
-        net = np.zeros((3, k))
-        f, o = cl.forces[on_arc], cl.origins[on_arc]
-        np.add.at(net[0], cl.particle[on_arc], f[:, 0])
-        np.add.at(net[1], cl.particle[on_arc], f[:, 1])
-        np.add.at(net[2], cl.particle[on_arc], o[:, 0] * f[:, 1] - o[:, 1] * f[:, 0])
+        cf, cm = imbalance.net_load(cl.forces[on_arc], cl.origins[on_arc],
+                                    cl.particle[on_arc], k)
+        net = np.vstack([cf.T, cm])
         T = T + arcs.strip_arc_tractions(solver, af, am, net,
                                          solver._correction_operators())
     return T

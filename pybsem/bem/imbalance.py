@@ -88,6 +88,16 @@ def contact_imbalance(boundary, loads, f, p):
     return make_imbalance(v, mag, boundary.size, cf, cm)
 
 
+def net_load(f, q, group, k):
+    """Net force (k, 2) and net moment about the origin (k,) of the forces ``f`` acting at
+    ``q``, summed per ``group`` (0..k-1): ``sum F`` and ``sum q x F``."""
+    cf = np.zeros((k, 2))
+    np.add.at(cf, group, f)
+    cm = np.zeros(k)
+    np.add.at(cm, group, q[:, 0] * f[:, 1] - q[:, 1] * f[:, 0])
+    return cf, cm
+
+
 def contact_imbalances(boundary, k, pe, el, fe, pid, f, q):
     """Per-particle imbalances of the concatenated element loads of k particles: element
     ``el`` carries ``fe`` for particle ``pe``; contact forces ``f`` at ``q`` belong to
@@ -102,9 +112,6 @@ def contact_imbalances(boundary, k, pe, el, fe, pid, f, q):
     np.add.at(acc, inv.reshape(-1), fe)
     mag = np.zeros(k)
     np.add.at(mag, uk // N, np.hypot(acc[:, 0], acc[:, 1]))
-    cf = np.zeros((k, 2))
-    np.add.at(cf, pid, f)
-    cm = np.zeros(k)
-    np.add.at(cm, pid, q[:, 0] * f[:, 1] - q[:, 1] * f[:, 0])
+    cf, cm = net_load(f, q, pid, k)
     return [make_imbalance(v[i], float(mag[i]), boundary.size, cf[i].copy(), float(cm[i]))
             for i in range(k)]
