@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import assembly, halfplane_displacement as hpu, kernels, regularise
+from . import assembly, halfplane_displacement as hpu, regularise
 from .boundary import _as_points
 from .contact_models import hertz_patches, hertz_tractions, point_table_loads
 
@@ -80,15 +80,9 @@ class DisplacementMethods:
         K1 = np.full((2 * m, N2), np.nan, order="F") if self._linear else None
         ok = np.nonzero(self._point_info(p, key).inside)[0]
         if ok.size:
-            b = self.boundary
-            _, node_map = assembly.displacement_nodes(b, self.scheme)
-            Gi, Hi, on, *Gi1 = kernels.boundary_integrals(
-                self.evaluation_points(p)[ok], b.starts, b.tangents, b.normals, b.lengths,
-                self.nu_kernel, self.shear_modulus, assembly._SCHEME_SHAPES[self.scheme][1],
-                node_map, int(node_map.max()) + 1, backend=self.backend,
-                linear=self._linear)
-            if on.any():
-                raise ValueError("an evaluation point lies on the boundary")
+            Gi, Hi, *Gi1 = assembly.displacement_operators(
+                self.boundary, self.evaluation_points(p)[ok], self.nu_kernel,
+                self.shear_modulus, self.scheme, self.backend, linear=self._linear)
             rows = (2 * ok[:, None] + np.arange(2)[None, :]).reshape(-1)
             K[rows] = regularise.apply_balancing(Gi, self._bal) - Hi @ self._XP
             if self._linear:
