@@ -13,6 +13,7 @@
 #include "modify.h"
 #include "utils.h"
 
+#include <cmath>
 #include <cstring>
 
 using namespace LAMMPS_NS;
@@ -26,8 +27,8 @@ static constexpr int RESTART_N = 7;
 
 FixBsemBar::FixBsemBar(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), ybar(0.0), vbar(0.0), fapplied(0.0), mass(0.0), damping(0.0),
-    ncontact(0), rec_step(-1), fshape(nullptr), history(nullptr), dtf(0.0), fdamp(0.0),
-    have_fdamp(false)
+    ncontact(0), rec_step(-1), fshape(nullptr), history(nullptr), dtf(0.0), nc_checked(0),
+    stability_warned(false), fdamp(0.0), have_fdamp(false)
 {
   reaction[0] = reaction[1] = 0.0;
   bool has_y = false, has_force = false, has_mass = false;
@@ -123,6 +124,9 @@ void FixBsemBar::setup(int vflag)
 {
   BsemLine line = bsem_make_line(BSEM_BAR, ybar);
   bsem_check_line_side(lmp, groupbit, line, who);
+  // the time-step check: at this setup's contacts, then whenever their number grows
+  nc_checked = 0;
+  stability_warned = false;
   // a frictionless law keeps no history: drop bar slots left by an earlier law (as pair bsem)
   if (!law.has_history()) {
     history->refresh();
@@ -166,6 +170,7 @@ void FixBsemBar::post_force(int /*vflag*/)
   }
   double fsum[2] = {0.0, 0.0};
   int n = 0;
+  double sqrt_mass = 0.0;    // sum over the bar's contacts of sqrt(m) of the particle
   // history: compacted only for atoms with a contact now or at the last evaluation (as in
   // fix bsem/wall); every atom at setup and after reneighbouring
   const bool all_atoms = update->setupflag || update->whichflag != 1 || neighbor->ago == 0;
@@ -182,7 +187,10 @@ void FixBsemBar::post_force(int /*vflag*/)
       const int m = bsem_line_contacts(lmp, law, hist ? history : nullptr, line, i, xy.data(),
                                        sh.nvertex, sh.sphero_radius, sh.is_disk(),
                                        keep ? &records : nullptr, fsum, extreme, who);
-      if (m) touched.push_back(i);
+      if (m) {
+        touched.push_back(i);
+        sqrt_mass += m * std::sqrt(atom->rmass[i]);
+      }
       n += m;
     }
     if (hist && (near || all_atoms)) history->end_step(i, -BSEM_BAR);
@@ -190,15 +198,52 @@ void FixBsemBar::post_force(int /*vflag*/)
   if (hist && !all_atoms)
     for (int i : previous) history->end_step(i, -BSEM_BAR);    // idempotent
   // the reaction on the bar: minus the sum of its contact forces on the particles
-  double local[3] = {-fsum[0], -fsum[1], (double) n}, all[3];
-  MPI_Allreduce(local, all, 3, MPI_DOUBLE, MPI_SUM, world);
+  double local[4] = {-fsum[0], -fsum[1], (double) n, sqrt_mass}, all[4];
+  MPI_Allreduce(local, all, 4, MPI_DOUBLE, MPI_SUM, world);
   reaction[0] = all[0];
   reaction[1] = all[1];
   ncontact = (int) all[2];
+  if (ncontact > nc_checked) {
+    nc_checked = ncontact;
+    check_stability(all[3]);
+  }
   if (!lmp->update->setupflag || !have_fdamp) {
     fdamp = -damping * vbar;
     have_fdamp = true;
   }
+}
+
+/* ----------------------------------------------------------------------
+   The bar on its n_c contacts is a mass M on a spring k = n_c kn with a dashpot
+   c = C + sum_contacts 2 zeta sqrt(kn m) (m the particle's mass, the contact's meff).
+   Velocity-Verlet with the viscous force at the half-step velocity is stable only for
+   dt < (2/w)(sqrt(1 + z^2) - z), w = sqrt(k/M), z = c/(2 M w), i.e. for
+   M > M_min = dt (k dt + 2 c)/4 (docs/commands/fix_bsem_bar.md). A warning once per run,
+   at the setup or at the step the number of contacts grows past the limit. The same on
+   every rank (the reduced sums); rank 0 prints.
+------------------------------------------------------------------------- */
+
+void FixBsemBar::check_stability(double sqrt_mass_sum)
+{
+  if (stability_warned || ncontact <= 0) return;
+  const double dt = update->dt;
+  const double k = ncontact * law.kn;
+  const double c = damping + 2.0 * law.damp_normal * std::sqrt(law.kn) * sqrt_mass_sum;
+  const double mass_min = 0.25 * dt * (k * dt + 2.0 * c);
+  if (mass > mass_min) return;
+  const double w = std::sqrt(k / mass);
+  const double z = c / (2.0 * mass * w);
+  // (2/w)(sqrt(1 + z^2) - z) without the cancellation at large z
+  const double dt_limit = 2.0 / (w * (std::sqrt(1.0 + z * z) + z));
+  stability_warned = true;
+  if (comm->me == 0)
+    error->warning(FLERR,
+                   "{}: the bar (mass M = {:.6g} kg) on n_c = {} contacts at step {} is unstable "
+                   "at dt = {:.6g} s: velocity-Verlet needs dt < (2/w)(sqrt(1+z^2) - z) = {:.6g} "
+                   "s, with w = sqrt(n_c kn/M) = {:.6g} 1/s, z = c/(2 M w) = {:.6g}, c = C + "
+                   "n_c 2 zeta sqrt(kn m) = {:.6g} N s/m; give the bar a mass above {:.6g} kg or "
+                   "reduce the timestep (warned once per run)",
+                   who, mass, ncontact, update->ntimestep, dt, dt_limit, w, z, c, mass_min);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -70,6 +70,11 @@ class FixBsemBar : public Fix, public ContactRecordSource {
   std::vector<double> xy;
   std::vector<int> touched;    // local atoms with a contact at the last evaluation
   double dtf;
+  // the time-step stability of the bar on its contacts (check_stability): the largest number
+  // of contacts checked in this run, and whether this run has warned
+  int nc_checked;
+  bool stability_warned;
+  void check_stability(double sqrt_mass_sum);
 
   // the bar's viscous force -C v_bar, taken at the force evaluation (half-step velocity) and
   // used for the two half kicks around it, as a force in atom->f would be; kept (not

@@ -307,3 +307,64 @@ run 10
     ref = np.column_stack([C["id"], C["partner"], C["px"], C["py"], C["fx"], C["fy"]])
     ref = ref[np.lexsort((ref[:, 1], ref[:, 0]))]
     assert np.array_equal(rows[:, :6], ref)
+
+
+def _bar_matrix_radius(M, k, c, dt):
+    """Spectral radius of one step of the bar's scheme (docs/commands/fix_bsem_bar.md) for
+    M x'' = -k x - c v: the state (x_n, v_{n-1/2}), the two half kicks with the force of the
+    evaluation at x_n and the half-step velocity: v' = v + dt (-k x - c v)/M, x' = x + dt v'."""
+    a, b = -k / M, -c / M
+    T = np.array([[1.0 + dt * dt * a, dt * (1.0 + dt * b)], [dt * a, 1.0 + dt * b]])
+    return max(abs(np.linalg.eigvals(T)))
+
+
+def _bar_warning(output):
+    lines = [l for l in output.splitlines() if "WARNING: fix bar bsem/bar: the bar" in l]
+    return lines
+
+
+@pytest.mark.parametrize("approach", ["setup", "growth"])
+def test_bar_time_step_stability_warning(lmp, tmp_path, approach):
+    """A light bar on a square's two top vertices: k = 2 kn, c = C + 2 x 2 zeta sqrt(kn m).
+    Below M_min = dt (k dt + 2c)/4 the run warns once, at the setup (bar in contact) or at the
+    step the contacts appear (bar coming down), naming M, n_c and the limiting dt, which is
+    the stability edge of the scheme's step matrix; at 2 M_min no warning."""
+    write_shapes(tmp_path)
+    kn, zeta, C, dt = KN, 0.3, 100.0, 1e-6
+    top = SQUARE_H + A
+    if approach == "setup":
+        ybar, vbar, step, runs = top - 1e-6, 0.0, 0, "run 6\nrun 2\n"
+    else:
+        ybar, vbar, step, runs = top + 2.5e-6, -1.0, 3, "run 20\n"
+    m = 1000.0 * ((2 * SQUARE_H) ** 2 + 8 * SQUARE_H * A + math.pi * A * A)    # density x area
+    k, c = 2 * kn, C + 2 * 2 * zeta * math.sqrt(kn * m)
+    M_min = dt * (k * dt + 2 * c) / 4
+
+    def run(M):
+        script = (header((-0.05, 0.05, -0.05, 0.05)) + particles([(0.0, 0.0, SQUARE, 0.0)])
+                  + physics(kn=kn, zeta=zeta, dt=dt)
+                  + f"fix bar all bsem/bar y {ybar!r} force 0.0 mass {M!r} damping {C!r} "
+                  f"velocity {vbar!r}\n" + runs)
+        return lmp.run(script, tmp_path).check().output
+
+    M = 0.8 * M_min
+    out = run(M)
+    lines = _bar_warning(out)
+    # once per run (setup: the first run's setup, then the second's)
+    assert len(lines) == runs.count("run"), out[-3000:]
+    w, z = math.sqrt(k / M), c / (2 * M * math.sqrt(k / M))
+    dt_limit = (2 / w) * (math.sqrt(1 + z * z) - z)
+    head = (f"WARNING: fix bar bsem/bar: the bar (mass M = {M:.6g} kg) on n_c = 2 contacts at "
+            f"step {step} is unstable at dt = 1e-06 s: velocity-Verlet needs dt < "
+            f"(2/w)(sqrt(1+z^2) - z) = ")
+    assert lines[0].startswith(head), lines[0]
+    words = lines[0][len(head):].split()
+    assert float(words[0]) == pytest.approx(dt_limit, rel=1e-5)
+    assert f"c = C + n_c 2 zeta sqrt(kn m) = {c:.6g} N s/m" in lines[0]
+    assert f"a mass above {M_min:.6g} kg" in lines[0]
+    # the printed limit is the scheme's: growing just above it, bounded just below
+    assert _bar_matrix_radius(M, k, c, dt_limit * 1.001) > 1.0
+    assert _bar_matrix_radius(M, k, c, dt_limit * 0.999) < 1.0
+    assert dt_limit < dt
+    assert _bar_matrix_radius(2 * M_min, k, c, dt) < 1.0
+    assert not _bar_warning(run(2 * M_min))
