@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import arcs, coupling, halfplane, imbalance, loads, regularise
+from . import arc_strips, arcs, coupling, halfplane, imbalance, loads, regularise
 from .patches import hertz_strip_arrays, strip_element_forces_many
 from .boundary import _as_points
 
@@ -131,8 +131,8 @@ def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=N
     """``hertz`` model: remainder tractions (k, 4N), Pa (means and linear parts,
     :func:`pybsem.bem.loads.element_tractions`): the strips on straight elements of every
     particle in one call (:func:`pybsem.bem.patches.strip_element_forces_many`), those
-    on arc elements on the true arcs (:func:`pybsem.bem.arcs.strip_arc_forces`, with the
-    chords' normal correction of ``solver``, needed then)."""
+    on arc elements on the true arcs (:func:`pybsem.bem.arc_strips.strip_arc_forces`,
+    with the chords' normal correction of ``solver``, needed then)."""
     b = boundary
     (c, w, p0, q0), point = patches if patches is not None else \
         hertz_patches(cl, b, R_star, E_star, mu)
@@ -158,22 +158,22 @@ def hertz_tractions(cl, boundary, R_star, mu, E_star, backend="numba", patches=N
         af, am = np.zeros((k, N, 2)), np.zeros((k, N, 2))
         for i in np.nonzero(~flat)[0]:
             j = c[i]
-            f1, m1 = arcs.strip_arc_forces(b, cl.origins[j], int(cl.elements[j]),
-                                           cl.tangents[j], cl.normals[j], float(w[i]),
-                                           float(p0[i]), float(q0[i]))
+            f1, m1 = arc_strips.strip_arc_forces(b, cl.origins[j], int(cl.elements[j]),
+                                                 cl.tangents[j], cl.normals[j],
+                                                 float(w[i]), float(p0[i]), float(q0[i]))
             af[cl.particle[j]] += f1
             am[cl.particle[j]] += m1
         pa = point & on_arc
         if np.any(pa):
-            f1, m1 = arcs.point_arc_forces(b, cl.origins[pa], cl.forces[pa],
-                                           cl.elements[pa])
+            f1, m1 = arc_strips.point_arc_forces(b, cl.origins[pa], cl.forces[pa],
+                                                 cl.elements[pa])
             np.add.at(af, cl.particle[pa], f1)
             np.add.at(am, cl.particle[pa], m1)
         cf, cm = imbalance.net_load(cl.forces[on_arc], cl.origins[on_arc],
                                     cl.particle[on_arc], k)
         net = np.vstack([cf.T, cm])
-        T = T + arcs.strip_arc_tractions(solver, af, am, net,
-                                         solver._correction_operators())
+        T = T + arc_strips.strip_arc_tractions(solver, af, am, net,
+                                               solver._correction_operators())
     return T
 
 
