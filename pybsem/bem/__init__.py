@@ -6,8 +6,10 @@
 - :mod:`.kernels` (Kelvin kernels), :mod:`.assembly` (matrices), :mod:`.regularise`
   (pure-traction regularisation);
 - :mod:`.coupling`: contact forces to element tractions;
-- :mod:`.solver`: :class:`~pybsem.bem.solver.StressSolver`, with :mod:`.imbalance` and
-  :mod:`.memory`.
+- :mod:`.solver`: :class:`~pybsem.bem.solver.StressSolver`, with :mod:`.imbalance`,
+  :mod:`.memory` and :mod:`.points` (where the stress is defined and trusted);
+- :mod:`.loads`, :mod:`.contact_models`, :mod:`.arcs`, :mod:`.arc_strips`: the ``point``
+  and ``hertz`` load models (``docs/bem.md``, section 10).
 
 See ``docs/bem.md``.
 """
