@@ -38,10 +38,23 @@ inline double damped(double fv, double vel, double alpha, double gm)
 
 /* One damped half-kick of a particle of mass m and moment of inertia I (contact-model.md
    section 5): v += dt/2 D(F, v)/m, omega += dt/2 D(tau, omega)/I; the out-of-plane
-   components are zeroed. */
-void FixBsemNVE2D::half_kick(double m, double I, double *vi, double *omegai, const double *fi,
-                             double tau) const
+   components are zeroed. Inlined into both integration loops (as a call it cost 53
+   instructions per atom and half-step in callgrind, N = 400); without damping (DAMPED
+   false: alpha = gamma = 0, so D(F, v) = F exactly) the loops skip the damping's tests. */
+template <bool DAMPED>
+[[gnu::always_inline]] inline void FixBsemNVE2D::half_kick(double m, double I, double *vi,
+                                                           double *omegai, const double *fi,
+                                                           double tau) const
 {
+  if (!DAMPED) {
+    vi[0] += dtf * fi[0] / m;
+    vi[1] += dtf * fi[1] / m;
+    vi[2] = 0.0;
+    omegai[2] += dtf * tau / I;
+    omegai[0] = 0.0;
+    omegai[1] = 0.0;
+    return;
+  }
   const double gm = gamma * m, gI = gamma * I;
   vi[0] += dtf * damped(fi[0], vi[0], alpha, gm) / m;
   vi[1] += dtf * damped(fi[1], vi[1], alpha, gm) / m;
@@ -132,6 +145,14 @@ void FixBsemNVE2D::reset_dt()
 /* v += dt/2 D(F, v)/m, omega += dt/2 D(tau, omega)/I, s += dt v, theta += dt omega */
 void FixBsemNVE2D::initial_integrate(int)
 {
+  if (alpha != 0.0 || gamma != 0.0)
+    first_half<true>();
+  else
+    first_half<false>();
+}
+
+template <bool DAMPED> void FixBsemNVE2D::first_half()
+{
   double **x = atom->x, **v = atom->v, **f = atom->f;
   double **omega = atom->omega, **torque = atom->torque;
   double *rmass = atom->rmass;
@@ -145,8 +166,8 @@ void FixBsemNVE2D::initial_integrate(int)
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     // I = fshape->inertia(i): rmass times the shape's inertia per mass
-    half_kick(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i], f[i],
-              torque[i][2]);
+    half_kick<DAMPED>(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i],
+                      f[i], torque[i][2]);
     x[i][0] += dtv * v[i][0];
     x[i][1] += dtv * v[i][1];
     theta[i] += dtv * omega[i][2];
@@ -237,6 +258,14 @@ void FixBsemNVE2D::final_integrate()
 {
   // the displacement check started after this step's drift
   if (disp_req != MPI_REQUEST_NULL) finish_displacement_check();
+  if (alpha != 0.0 || gamma != 0.0)
+    second_half<true>();
+  else
+    second_half<false>();
+}
+
+template <bool DAMPED> void FixBsemNVE2D::second_half()
+{
   double **v = atom->v, **f = atom->f;
   double **omega = atom->omega, **torque = atom->torque;
   double *rmass = atom->rmass;
@@ -246,7 +275,7 @@ void FixBsemNVE2D::final_integrate()
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     // I = fshape->inertia(i): rmass times the shape's inertia per mass
-    half_kick(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i], f[i],
-              torque[i][2]);
+    half_kick<DAMPED>(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i],
+                      f[i], torque[i][2]);
   }
 }

@@ -54,7 +54,11 @@ class FixBsemNVE2D : public Fix {
   MPI_Request disp_req;
   void start_displacement_check(double smax_local, int imax);
   void finish_displacement_check();
+  // DAMPED = false: alpha = gamma = 0, D(f, v) = f (the same arithmetic, no tests per atom)
+  template <bool DAMPED>
   void half_kick(double m, double I, double *vi, double *omegai, const double *fi, double tau) const;
+  template <bool DAMPED> void first_half();
+  template <bool DAMPED> void second_half();
 };
 
 }    // namespace LAMMPS_NS

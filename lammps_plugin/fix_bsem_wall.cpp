@@ -134,11 +134,18 @@ void FixBsemWall::post_force(int /*vflag*/)
   const int *shape_index = fshape->shape_vector();
   double **x = atom->x;
   const int nwall = (int) walls.size();
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
+  // the atoms that can reach a wall before the next list build: those within the skin of
+  // reach at the last one (LAMMPS rebuilds before any atom has moved half the skin); every
+  // atom is visited, and the list made again, at setup, at each list build, and at every step
+  // when the lists are not built on displacement (neigh_modify check no, once yes)
+  const bool scan_all = all_atoms || !neighbor->dist_check || neighbor->build_once;
+  if (scan_all) near_atoms.clear();
+  const double margin = neighbor->skin;
+  auto visit = [&](int i) {
     const BsemShape &sh = fshape->shape(shape_index[i]);
     const double xi0 = x[i][0], xi1 = x[i][1];
     bool have_xy = false;    // the core vertices, computed only for a particle near a wall
+    bool near = false;       // within the skin of reach of a wall
     int ncontact = 0;
     for (int k = 0; k < nwall; k++) {
       const BsemLine &w = walls[k];
@@ -160,8 +167,16 @@ void FixBsemWall::post_force(int /*vflag*/)
         fwall_local[2 * k + 1] -= fsum[1];
       }
       if (hist && (have_xy || all_atoms)) history->end_step(i, -w.wall_id);
+      near = near || !(dc >= sh.bounding_radius + margin);
     }
     if (ncontact) touched.push_back(i);
+    if (scan_all && near) near_atoms.push_back(i);
+  };
+  if (scan_all) {
+    for (int i = 0; i < nlocal; i++)
+      if (mask[i] & groupbit) visit(i);
+  } else {
+    for (int i : near_atoms) visit(i);
   }
   // end_step is idempotent: an atom compacted above is left as it is
   if (hist && !all_atoms)

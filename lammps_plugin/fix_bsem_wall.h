@@ -56,6 +56,7 @@ class FixBsemWall : public Fix, public ContactRecordSource {
   std::string who;    // "fix ID bsem/..." for messages
   std::vector<double> xy;    // scratch: global core coordinates of one atom
   std::vector<int> touched;  // local atoms with a contact at the last evaluation
+  std::vector<int> near_atoms;    // local atoms within the skin of reach at the last list build
 };
 
 }    // namespace LAMMPS_NS

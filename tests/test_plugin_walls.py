@@ -368,3 +368,26 @@ def test_bar_time_step_stability_warning(lmp, tmp_path, approach):
     assert dt_limit < dt
     assert _bar_matrix_radius(2 * M_min, k, c, dt) < 1.0
     assert not _bar_warning(run(2 * M_min))
+
+
+@pytest.mark.parametrize("neigh", ["every 20 delay 0 check no", "once yes"])
+def test_wall_contacts_do_not_depend_on_the_list_builds(lmp, tmp_path, neigh):
+    """fix bsem/wall visits, between two list builds, only the atoms that were within the skin
+    of reach at the last build (LAMMPS rebuilds before any atom moves half the skin), and
+    every atom at every step when the lists are not built on displacement. A disk falling
+    from 3 cm onto the floor and bouncing (3000 steps, many list builds on the way) ends in
+    bitwise the same state with `check yes` as with `check no` or `once yes`."""
+    write_shapes(tmp_path)
+
+    def final(modify):
+        script = (header((-0.05, 0.05, -0.05, 0.05))
+                  + particles([(0.0, 0.04, DISK, 0.0, 0.5, -20.0, 3.0)]) + physics(kn=KN)
+                  + f"neigh_modify {modify}\nfix w all bsem/wall ylo 0.0\nrun 3000\n"
+                  + 'print "S $(x[1]:%.17g) $(y[1]:%.17g) $(vx[1]:%.17g) $(vy[1]:%.17g) '
+                  + '$(f_w[2]:%.17g)"\n')
+        out = lmp.run(script, tmp_path).check().output
+        return [l for l in out.splitlines() if l.startswith("S ")][-1]
+
+    ref = final("delay 0 every 1 check yes")
+    assert float(ref.split()[4]) > 10.0    # it bounced: vy = +20 m/s less the damping's share
+    assert final(neigh) == ref
