@@ -7,8 +7,8 @@ Format 2 stacks the particles of one shape in one dump: every per-point field is
 the dump is read (how many particles of each shape), so rank 0 creates all of the dump's
 datasets at once, with their storage allocated and never filled (``H5D_ALLOC_TIME_EARLY``,
 ``H5D_FILL_TIME_NEVER``), and reads back where each chunk lies in the file. Every rank
-then writes the rows it computed straight to those bytes (``os.pwrite``): nothing is
-funnelled through rank 0, and the file is the same, byte for byte in every dataset,
+then writes the rows it computed straight to those bytes (``os.pwrite``, the aligned
+bulk with ``O_DIRECT``: :mod:`pybsem._direct_io`): nothing is funnelled through rank 0, and the file is the same, byte for byte in every dataset,
 whatever the number of ranks and however the particles are batched.
 
 :class:`DumpLayout` (picklable) is what the ranks share; :class:`RowWriter` writes rows.
@@ -20,6 +20,7 @@ import os
 
 import numpy as np
 
+from ._direct_io import RangeWriter
 from .results import global_points, principal_rows
 from .results_kernels import global_rows
 from .results_writer import (unique_group_name, write_dump_attributes,
@@ -130,10 +131,12 @@ def create_dump_layout(f, dg, k, groups, precision):
 
 class RowWriter:
     """Writes rows of the early-allocated datasets of a :class:`DumpLayout` straight into
-    the (temporary) results file, on any rank."""
+    the (temporary) results file, on any rank; the rows of consecutive chunks that lie
+    end to end in the file go in one write, whose aligned middle bypasses the page cache
+    (:mod:`pybsem._direct_io`) unless ``direct`` is false."""
 
-    def __init__(self, path):
-        self.fd = os.open(path, os.O_WRONLY)
+    def __init__(self, path, direct=True):
+        self.out = RangeWriter(path, direct=direct)
 
     def write(self, ds: _Dataset, row0, data):
         """Rows ``row0 ...`` of ``ds`` (``data`` of shape (rows,) + row shape)."""
@@ -143,22 +146,24 @@ class RowWriter:
             raise ValueError(f"rows of shape {a.shape[1:]}, the dataset has {ds.row_shape}")
         buf = memoryview(a.reshape(-1).view(np.uint8))
         per, rb = ds.rows_per_chunk, ds.row_bytes
+        start = None     # the pending run of bytes: buffer start, file offset, length
         r = 0
         while r < n:
-            row = row0 + r
-            j, within = divmod(row, per)
+            j, within = divmod(row0 + r, per)
             take = min(n - r, per - within)
             off = int(ds.offsets[j]) + within * rb
-            chunk = buf[r * rb:(r + take) * rb]
-            done = 0
-            while done < len(chunk):
-                done += os.pwrite(self.fd, chunk[done:], off + done)
+            if start is not None and start[1] + start[2] == off:
+                start[2] += take * rb
+            else:
+                if start is not None:
+                    self.out.pwrite(buf[start[0]:start[0] + start[2]], start[1])
+                start = [r * rb, off, take * rb]
             r += take
+        if start is not None:
+            self.out.pwrite(buf[start[0]:start[0] + start[2]], start[1])
 
     def close(self):
-        if self.fd is not None:
-            os.close(self.fd)
-            self.fd = None
+        self.out.close()
 
 
 def batch_arrays(d, pids, results, points, fields, precision):
@@ -227,12 +232,20 @@ def write_dump_index(dg, plan_groups, group_names, skipped):
 
 class Format2Writer:
     """The format-2 part of a run: rank 0 adds each dump's groups (:meth:`begin_dump`),
-    every rank writes its rows (:meth:`write_rows`) into the temporary file ``tmp``."""
+    every rank writes its rows (:meth:`write_rows`) into the temporary file ``tmp``.
 
-    def __init__(self, tmp, fields, precision):
+    A batch's rows are written by one background thread while the next batch is computed
+    (``os.pwrite`` releases the GIL); at most one batch is in flight, so the rows held in
+    memory are at most two batches'. A failed write is raised by the next
+    :meth:`write_rows`, :meth:`begin_dump` or :meth:`close`."""
+
+    def __init__(self, tmp, fields, precision, direct_io=True):
         self.tmp, self.fields, self.precision = tmp, list(fields), np.dtype(precision)
+        self.direct_io = bool(direct_io)
         self.shape_paths, self.used = {}, set()
         self.rows = None
+        self._pool = None
+        self._pending = None
 
     def begin_dump(self, k, path, d, groups, skipped, metas):
         """Rank 0: the new shapes' groups, ``/dumps/<k>`` with its index and its stacked
@@ -240,6 +253,7 @@ class Format2Writer:
         ShapeMeta}). Returns the :class:`DumpLayout` for every rank."""
         import h5py
 
+        self.drain()
         with h5py.File(self.tmp, "a") as f:
             root = f.require_group("shapes")
             for key in groups:
@@ -258,13 +272,34 @@ class Format2Writer:
         """The rows ``row0 ...`` of shape ``key``'s group: particles ``pids`` with their
         ``(sigma, imbalance)`` results."""
         if self.rows is None:
-            self.rows = RowWriter(self.tmp)
+            from concurrent.futures import ThreadPoolExecutor
+
+            self.rows = RowWriter(self.tmp, direct=self.direct_io)
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="pybsem-rows")
         _, _, dsets, m = layout.groups[key]
         arrays = batch_arrays(d, pids, results, points, self.fields, self.precision)
-        for name, a in arrays.items():
-            self.rows.write(dsets[name], row0 * m if name in FIELD_COMPONENTS else row0, a)
+        jobs = [(dsets[name], row0 * m if name in FIELD_COMPONENTS else row0, a)
+                for name, a in arrays.items()]
+        self.drain()
+        self._pending = self._pool.submit(self._write, jobs)
+
+    def _write(self, jobs):
+        for ds, row, a in jobs:
+            self.rows.write(ds, row, a)
+
+    def drain(self):
+        """Wait for the batch in flight; raise its error, if any."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
 
     def close(self):
-        if self.rows is not None:
-            self.rows.close()
-            self.rows = None
+        try:
+            self.drain()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
+            if self.rows is not None:
+                self.rows.close()
+                self.rows = None

@@ -440,7 +440,8 @@ class _Run:
             tmp, xtmp = self.bcast(files[0]), files[1]
             writer = None
             if args.layout == "stacked":
-                writer = _Writer(self, Format2Writer(tmp, self.fields, args.precision))
+                writer = _Writer(self, Format2Writer(tmp, self.fields, args.precision,
+                                                     direct_io=args.direct_io == "on"))
             self.step(self.create, tmp)
             try:
                 for k, path in enumerate(self.paths):

@@ -107,6 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="floating type of the stored per-point fields (default float32: "
                         "a relative rounding of 6e-8, far below the BEM's own error; "
                         "--layout per-particle is always float64)")
+    g.add_argument("--direct-io", choices=("on", "off"), default="on",
+                   help="write the bulk of the per-point rows with O_DIRECT, past the page "
+                        "cache (default on; where the file system refuses it, e.g. tmpfs, "
+                        "the rows go through the page cache as with off)")
     g.add_argument("--plot", action="store_true",
                    help="also draw sigma_xx, tau_xy, sigma_yy and the max principal stress "
                         "over the packing (global frame, trusted areas), one PNG each next to "

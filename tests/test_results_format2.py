@@ -92,6 +92,18 @@ def test_streamed_file_equals_in_memory_result(tmp_path, dumps, monkeypatch):
         assert g["points_global"].dtype == np.float64 and g["theta"].shape == (23,)
 
 
+def test_direct_io_off_writes_the_same_file(tmp_path, dumps):
+    """--direct-io off (every row through the page cache) and the default (the aligned
+    bulk with O_DIRECT) write the same datasets and attributes."""
+    from pybsem import stress as S
+
+    on, off = tmp_path / "on.h5", tmp_path / "off.h5"
+    assert S.main([str(p) for p in dumps] + ["-o", str(on), "--quiet"]) == 0
+    assert S.main([str(p) for p in dumps] + ["-o", str(off), "--quiet", "--direct-io",
+                                             "off"]) == 0
+    _same_file(on, off)
+
+
 def test_float32_within_its_bound(tmp_path, dumps):
     """The default float32 file: each stored component within 2^-24 of the float64 value
     (relative); what read_results derives (local tensor, principal stresses) within 2^-22
