@@ -122,11 +122,11 @@ def make_dump(n, log):
     return path
 
 
-def run_stress(dump, ranks, out, cache):
+def run_stress(dump, ranks, out, cache, extra=()):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYBSEM_CACHE_DIR=cache)
     env["PYTHONPATH"] = REPO + os.pathsep + env.get("PYTHONPATH", "")
     cmd = shlex.split(os.environ.get("PYTHON", sys.executable)) + ["-m", "pybsem.stress", dump,
-                                                                   "-o", out]
+                                                                   "-o", out] + list(extra)
     if ranks > 1:
         cmd = shlex.split(os.environ.get("MPIEXEC", "mpiexec")) + ["-n", str(ranks)] + cmd
     load = os.getloadavg()[0]
@@ -216,6 +216,21 @@ def table(res):
                 "work); their ratio is the speed-up of 2 ranks on 2 free cores, waits aside.",
                 "", "| particles | 1 rank: CPU | 2 ranks: CPU of both | 2 ranks: CPU of the "
                 "busiest rank | 1 rank / busiest rank |", "|---|---|---|---|---|"] + cpu_rows
+    v = res.get("variant")
+    if v and v["runs"]:
+        n = str(v["size"])
+        out += ["", f"Beside the warm runs of {int(n):,} particles, in the same repeats: the "
+                f"default against `{v['args']}` (medians; wall times from the summary line).",
+                "", f"| ranks | default: total | default: writing | default: CPU | "
+                f"`{v['args']}`: total | writing | CPU | variant / default (total) |",
+                "|---|---|---|---|---|---|---|---|"]
+        for nr, runs in sorted(v["runs"].items()):
+            base = res["cases"][n][nr][1:]
+            mb = {k: statistics.median(r[k] for r in base) for k in ("total_s", "writing_s", "cpu_s")}
+            mv = {k: statistics.median(r[k] for r in runs) for k in ("total_s", "writing_s", "cpu_s")}
+            out.append(f"| {nr} | {mb['total_s']:.1f} s | {mb['writing_s']:.1f} s | "
+                       f"{mb['cpu_s']:.1f} s | {mv['total_s']:.1f} s | {mv['writing_s']:.1f} s | "
+                       f"{mv['cpu_s']:.1f} s | {mv['total_s'] / mb['total_s']:.2f} |")
     return "\n".join(out)
 
 
@@ -236,6 +251,9 @@ def main(argv=None):
     ap.add_argument("--ranks", default="1,2")
     ap.add_argument("--repeats", type=int, default=2, help="runs per case (the first cold)")
     ap.add_argument("-o", "--output", default=os.path.join(HERE, "results", "stress_scale.json"))
+    ap.add_argument("--variant", default="--direct-io off", metavar="ARGS",
+                    help="options of a variant run beside every warm run of the largest size, "
+                         "in the same repeat (default: '--direct-io off'; '' for none)")
     ap.add_argument("--update-docs", action="store_true")
     a = ap.parse_args(argv)
     log = lambda s: print(s, flush=True)    # noqa: E731
@@ -245,7 +263,11 @@ def main(argv=None):
                    ["git", "status", "--porcelain", "--", "pybsem"], cwd=REPO,
                    capture_output=True, text=True).stdout.strip()))
     cache = os.path.join(dumps_dir(), "operator_cache")
-    for n in [int(x) for x in a.sizes.split(",")]:
+    sizes = [int(x) for x in a.sizes.split(",")]
+    variant = shlex.split(a.variant)
+    if variant:
+        res["variant"] = dict(args=a.variant, size=max(sizes), runs={})
+    for n in sizes:
         dump = make_dump(n, log)
         case = res["cases"].setdefault(str(n), {})
         # the rank counts side by side, one after the other in each repeat (the machine's
@@ -262,6 +284,12 @@ def main(argv=None):
                     f"{r['peak_mib']} MiB, {r['bytes_per_point']:.1f} B/point, CPU "
                     f"{r['cpu_s']:.1f} s, load "
                     f"{r['load']:.1f}")
+                if variant and rep > 0 and n == max(sizes):
+                    r = run_stress(dump, nr, os.path.join(dumps_dir(), f"out_{n}_{nr}.h5"),
+                                   cache, variant)
+                    res["variant"]["runs"].setdefault(str(nr), []).append(r)
+                    log(f"  with {a.variant}: {r['total_s']:.1f} s (writing "
+                        f"{r.get('writing_s')}), CPU {r['cpu_s']:.1f} s, load {r['load']:.1f}")
     res["load_end"] = os.getloadavg()[0]
     os.makedirs(os.path.dirname(a.output), exist_ok=True)
     with open(a.output, "w") as f:
