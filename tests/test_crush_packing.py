@@ -79,6 +79,7 @@ def test_scene_errors(tmp_path, capsys, prefix, message, plugin_adds_shapes):
     ([str(INPUT), "--strength", "1e6", "--levels", "1e5", "0"], "--levels must be > 0 N"),
     (["nonexistent.in", "--strength", "1e6"], "nonexistent.in: no such input file"),
     ([str(INPUT), "--strength", "1e6", "--min-diameter=-1"], "--min-diameter must be >= 0"),
+    ([str(INPUT), "--strength", "1e6", "--bem-cache-mb", "0"], "--bem-cache-mb must be > 0"),
 ])
 def test_bad_packing_arguments(tmp_path, capsys, args, message):
     out = tmp_path / "never"
@@ -116,6 +117,9 @@ def test_small_packing_bem_criterion(tmp_path, plugin_adds_shapes):
     assert sum(int(c["solvers_built"]) for c in cycles) <= 1 + len(shapes)
     assert summary["criterion_work"]["solvers_built"] == sum(int(c["solvers_built"])
                                                             for c in cycles)
+    # the default cache bound (2 GiB) evicts nothing here; the bytes held are counted
+    assert sum(int(c["evicted"]) for c in cycles) == summary["criterion_work"]["evicted"] == 0
+    assert 1e6 < summary["criterion_work"]["cache_bytes"] < 2 ** 31
 
 
 def _on_ranks(tmp_path, lmp, bsem_plugin, args):

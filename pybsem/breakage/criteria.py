@@ -12,6 +12,7 @@ Public API::
     BEM_CRITERIA = {"bem": "hertz", "bem-paper": "paper"}    # their load models
     BemEvaluator(shape, thickness, criterion="bem", grid=31, element_length=None)
         .bound(forces, at) -> float;  (forces, at, roles, vertices, edges) -> Criterion
+        .many([(forces, at, roles, vertices, edges), ...]) -> [Criterion]  # one product
     love_weber(forces, at, area, thickness) -> (3,) sigma_xx, sigma_yy, sigma_xy   (eq. 4)
     characteristic_stress(criterion, forces, at, area, thickness, sigma=None, points=None)
         -> Criterion(value, point, normal)
@@ -192,6 +193,14 @@ def outward_normals(vertices, points) -> np.ndarray:
     return d / r[:, None]
 
 
+def _per_contact(roles, k):
+    """``roles`` as a list of k (one string for all, or one per contact)."""
+    out = [roles] * k if isinstance(roles, str) else list(roles)
+    if len(out) != k:
+        raise ValueError(f"{len(out)} roles for {k} contacts")
+    return out
+
+
 def _polygon_ring(vertices, spacing):
     """Points along a closed polygon (n, 2) at most ``spacing`` apart, its vertices included."""
     v = np.asarray(vertices, dtype=float)
@@ -279,6 +288,42 @@ class BemEvaluator:
 
     def __call__(self, forces, at, roles, vertices=None, edges=None) -> Criterion:
         best = self._max(self.points, forces, at, roles, vertices, edges)
+        return self._refined(best, forces, at, roles, vertices, edges)
+
+    def many(self, loads) -> list:
+        """The :class:`Criterion` of several particles of this shape: ``loads`` a list of
+        ``(forces, at, roles, vertices, edges)`` as in a call (``roles`` one per contact,
+        ``vertices``/``edges`` arrays or None). The coarse points of all of them come from
+        one :meth:`~pybsem.bem.solver.StressSolver.stress_many` product, the refinement
+        around each one's critical point from its own call: equal to ``[ev(*load) for
+        load in loads]`` to rounding (tests/test_crush_batch.py)."""
+        if not loads:
+            return []
+        f = [np.asarray(ld[0], dtype=float).reshape(-1, 2) for ld in loads]
+        x = [np.asarray(ld[1], dtype=float).reshape(-1, 2) for ld in loads]
+        n = [fi.shape[0] for fi in f]
+        if min(n) == 0:
+            raise ValueError("BemEvaluator.many: every particle needs a contact")
+        roles = [r for ld, k in zip(loads, n) for r in _per_contact(ld[2], k)]
+
+        def column(j):
+            return np.concatenate([np.full(k, -1, np.int64) if ld[j] is None
+                                   else np.asarray(ld[j], dtype=np.int64).reshape(-1)
+                                   for ld, k in zip(loads, n)])
+
+        pid = np.repeat(np.arange(len(loads)), n)
+        sig = self.solver.stress_many(self.points, forces=np.vstack(f), at=np.vstack(x),
+                                      roles=roles, vertices=column(3), edges=column(4),
+                                      particle=pid, n_particles=len(loads))
+        out = []
+        for i, ld in enumerate(loads):
+            best = characteristic_stress(self.criterion, f[i], x[i], self.shape.area, self.t,
+                                         sigma=sig[i], points=self.points)
+            out.append(self._refined(best, *ld))
+        return out
+
+    def _refined(self, best, forces, at, roles, vertices, edges) -> Criterion:
+        """The coarse verdict ``best`` refined around its critical point (``bem``)."""
         if not self.refine:
             return best
         s = 0.25 * self.spacing

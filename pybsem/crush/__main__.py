@@ -23,6 +23,7 @@ import numpy as np
 from .._files import atomic_write_text
 from ..breakage.criteria import BEM_CRITERIA, CRITERIA
 from ..breakage.weibull import Deterministic, Weibull, fit_modulus
+from .evaluators import DEFAULT_CACHE_BYTES
 
 PROG = "python -m pybsem.crush"
 
@@ -34,8 +35,8 @@ LEVEL_COLUMNS = ["level", "bar_force", "bar_stress", "void_ratio", "particles", 
                  "solid_area"]
 CYCLE_COLUMNS = ["cycle_in_all", "level", "cycle", "dump", "particles", "broken", "candidates",
                  "evaluated", "screened", "solvers_built", "build_seconds", "solves_reused",
-                 "solve_seconds", "wall", "dem_seconds"]
-RESUME_OPTIONS = ("resume", "quiet", "plot", "restart_every", "stop_after")
+                 "solve_seconds", "wall", "dem_seconds", "evicted", "cache_bytes"]
+RESUME_OPTIONS = ("resume", "quiet", "plot", "restart_every", "stop_after", "bem_cache_mb")
 
 COLUMNS = ["particle", "strength", "broke", "level", "brazilian_stress", "bar_reaction",
            "criterion", "criterion_value", "crack_x", "crack_y", "normal_x", "normal_y",
@@ -73,7 +74,8 @@ def _parser():
             "ids and areas), levels.csv (per level: bar force and stress, void ratio, "
             "particles, mass, broken so far), grading.csv (per level: area-equivalent "
             "diameter, mass fraction passing), cycles.csv (per cycle: candidates, evaluated, "
-            "screened, BEM evaluators built and reused with their seconds), summary.json "
+            "screened, BEM evaluators built and reused with their seconds, evicted, the most "
+            "bytes their cache held), summary.json "
             "(complete, mass change over the run, shapes added, friction history counts), "
             "crush.log, lammps.log, dumps/, restart/ (with --restart-every or --stop-after), "
             "stress/cycle_NNNN.h5 (with --save-cycles or --stress-every); with --plot "
@@ -107,6 +109,13 @@ def _parser():
                         "point")
     p.add_argument("--max-cycles", type=int, default=20,
                    help="packing: breakage cycles per level at most (default 20)")
+    p.add_argument("--bem-cache-mb", type=float, default=DEFAULT_CACHE_BYTES / 2 ** 20,
+                   metavar="MB",
+                   help="packing, bem criteria: bound of each rank's cache of BEM evaluators "
+                        "(MiB; least recently used evicted first and rebuilt when their shape "
+                        "comes again, the same values; inf: no bound; default "
+                        f"{DEFAULT_CACHE_BYTES / 2 ** 20:g}, about 50 octagons of the 1D "
+                        "compression scene); a --resume may change it")
     p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
                    help="packing: a LAMMPS -var NAME VALUE for the input (repeatable)")
     p.add_argument("--restart-every", type=int, default=0, metavar="N",
@@ -120,7 +129,8 @@ def _parser():
     p.add_argument("--resume", metavar="DIR",
                    help="packing: continue the run whose --out was DIR from its last restart "
                         "(DIR/restart/state.json), with the options it was started with; "
-                        "only --quiet, --plot, --restart-every and --stop-after may be given "
+                        "only --quiet, --plot, --restart-every, --stop-after and "
+                        "--bem-cache-mb may be given "
                         "besides; start it from the directory the run was started in")
     p.add_argument("--save-cycles", type=int, nargs="+", default=[], metavar="N",
                    help="packing: cycles (counted over all levels, from 1) whose stress file "
@@ -203,6 +213,8 @@ def _check(p, a):
     if a.single and (a.restart_every or a.stop_after or a.save_cycles or a.stress_every):
         p.error("--restart-every, --stop-after, --save-cycles and --stress-every are "
                 "options of the packing mode")
+    if not a.bem_cache_mb > 0:       # nan fails too
+        p.error(f"--bem-cache-mb must be > 0 (inf: no bound), got {a.bem_cache_mb!r}")
     if not 0.0 <= a.min_fragment <= 0.4:
         p.error(f"--min-fragment must be in [0, 0.4], got {a.min_fragment!r}")
     if a.max_cycles < 1:
@@ -309,7 +321,8 @@ def _packing(a, model, out, say, comm=None, resume=None, argv=(), lines=None):
                          a.min_diameter, a.max_cycles, variables=tuple(map(tuple, a.var)),
                          restart_every=a.restart_every, stop_after=a.stop_after,
                          stress_cycles=tuple(a.save_cycles), stress_every=a.stress_every,
-                         min_fragment=a.min_fragment)
+                         min_fragment=a.min_fragment,
+                         bem_cache_bytes=a.bem_cache_mb * 2 ** 20)
     try:
         log = run_packing(setup, model, a.seed, out, say, comm, resume=resume, argv=argv,
                           lines=lines, on_level=lambda log: _write_packing(a, out, say, log,
@@ -327,8 +340,10 @@ def _packing(a, model, out, say, comm=None, resume=None, argv=(), lines=None):
 
 def _bem_totals(cycles):
     keys = ("evaluated", "screened", "solvers_built", "build_seconds", "solves_reused",
-            "solve_seconds")
-    return {k: sum(c.get(k, 0) for c in cycles) for k in keys}
+            "solve_seconds", "evicted")
+    out = {k: sum(c.get(k, 0) for c in cycles) for k in keys}
+    out["cache_bytes"] = max((c.get("cache_bytes", 0) for c in cycles), default=0)
+    return out
 
 
 def _write_packing(a, out, say, log, final=True):
@@ -365,7 +380,8 @@ def _write_packing(a, out, say, log, final=True):
         f"mass change {summary['relative_mass_change']:.3g} (relative); criterion: "
         f"{w['evaluated']} evaluated, {w['screened']} screened, {w['solvers_built']} BEM "
         f"solvers built ({w['build_seconds']:.2f} s), {w['solves_reused']} solves with a "
-        f"cached one ({w['solve_seconds']:.2f} s); friction history: "
+        f"cached one ({w['solve_seconds']:.2f} s), {w['evicted']} evicted from the "
+        f"cache ({w['cache_bytes'] / 2 ** 20:.0f} MiB at most); friction history: "
         f"{log.history_continued} of {log.parent_contacts} parent contacts continued; wrote "
         f"{out / 'breakage.csv'}, levels.csv, grading.csv, cycles.csv, summary.json")
     if a.plot and log.levels:
@@ -386,7 +402,7 @@ def _resume_args(p, a, argv):
     given = [k for k, v in vars(a).items() if k not in RESUME_OPTIONS and v != p.get_default(k)]
     if given:
         p.error(f"--resume DIR takes the options of the interrupted run; only --quiet, --plot, "
-                f"--restart-every and --stop-after may be given besides (got "
+                f"--restart-every, --stop-after and --bem-cache-mb may be given besides (got "
                 f"{', '.join('--' + k.replace('_', '-') for k in given)})")
     try:
         doc = load_state(a.resume)
@@ -398,6 +414,8 @@ def _resume_args(p, a, argv):
     b = p.parse_args(doc["argv"])
     b.out, b.quiet, b.plot = a.resume, a.quiet, a.plot or b.plot
     b.stop_after = a.stop_after
+    if a.bem_cache_mb != p.get_default("bem_cache_mb"):
+        b.bem_cache_mb = a.bem_cache_mb
     if a.restart_every:
         b.restart_every = a.restart_every
     return b, doc

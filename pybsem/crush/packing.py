@@ -27,6 +27,7 @@ from ..breakage.splitter import MAX_MIN_FRACTION, split_min_fraction
 from ..frames import rotation
 from .checkpoint import save_state
 from .evaluate import Criteria, evaluate_cycle
+from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
 from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scene import Scene, SceneError, walls
@@ -51,11 +52,13 @@ class PackingSetup:
     stress_every: int = 0             # ... and every k-th cycle
     min_fragment: float = 0.0         # smallest fragment, a fraction of the fragments'
                                       # area (the crack moved inward; splitter)
+    bem_cache_bytes: float = DEFAULT_CACHE_BYTES   # per rank: the bem criteria's evaluators
 
     def __post_init__(self):
         check_criterion(self.criterion)
         if not self.min_diameter >= 0:
             raise ValueError(f"min_diameter must be >= 0, got {self.min_diameter!r}")
+        check_cache_bytes(self.bem_cache_bytes)
         if not 0.0 <= self.min_fragment <= MAX_MIN_FRACTION:
             raise ValueError(f"min_fragment must be in [0, {MAX_MIN_FRACTION}], got "
                              f"{self.min_fragment!r}")
@@ -221,7 +224,9 @@ class _Run:
         self.log.cycles.append(row)
         bem = (f"; BEM solvers {cost.solvers_built} new ({cost.build_seconds:.2f} s), "
                f"{cost.solves_reused} reused ({cost.solve_seconds:.2f} s), "
-               f"{cost.screened} screened" if cost is not None and crit.bem else "")
+               f"{cost.screened} screened, {cost.evicted} evicted (cache "
+               f"{cost.cache_bytes / 2 ** 20:.0f} MiB at most)"
+               if cost is not None and crit.bem else "")
         self.say(f"level {self.li + 1}/{len(levels)} (bar {force:.6g} N), cycle {self.cycle} "
                  f"({self.total} in all): {broken} broken, {len(self.log.events)} so far, "
                  f"{dump.n_particles} particles{bem}, {time.perf_counter() - self.t0:.1f} s")
@@ -366,7 +371,8 @@ def run_packing(setup: PackingSetup, model, seed: int, out, say=print, comm=None
             run.restore(resume)
             scene.lmp.command(f"timestep {resume['dt']!r}")
             say(f"resumed at level {run.li + 1}, cycle {run.cycle} ({run.total} cycles done)")
-        crit = Criteria(setup.criterion, setup.grid, float(run.mat["thickness"]))
+        crit = Criteria(setup.criterion, setup.grid, float(run.mat["thickness"]),
+                        setup.bem_cache_bytes)
         while run.li < len(levels):
             level = run.li
             run.cycle_once(scene, crit, levels[run.li], levels)
