@@ -317,11 +317,13 @@ def test_batched_strip_forces_twins_agree_and_carry_the_loads():
 
 
 def test_table_interpolates_the_exact_remainder():
+    """At the table's positions the interpolated remainder is the exact one (< 1e-5 of it
+    away from the loaded element; the ends are one-sided limits)."""
     b = loads.rounded_boundary(octagon())
     tab = loads.remainder_table(b)
     rng = np.random.default_rng(5)
     for j in rng.integers(b.n_elements, size=10):
-        for x in (0.0, 0.5, 1.0):
+        for x in (0.0, loads.TABLE_XI[1], loads.TABLE_XI[2], 1.0):
             o = b.starts[j] + x * b.lengths[j] * b.tangents[j]
             f = rng.normal(size=2)
             ef, em = loads.point_element_forces(b, o[None], f[None], moments=True)
@@ -334,6 +336,47 @@ def test_table_interpolates_the_exact_remainder():
                 np.testing.assert_allclose(approx[part][keep], exact[part][keep],
                                            atol=1e-5 * scale)
 
+
+
+def test_table_interpolation_below_the_bem_error():
+    """The point model's stress with the tabulated remainder against the same solver with
+    the exact remainder of the forces where they act (no interpolation in the position),
+    three passive contacts off the edge midpoints (``contact_cases.three_passive``) at
+    1 mm elements: below 5e-7 of S deep and 2e-6 of S at 2-5 mm (cubic table: 2.1e-7 and
+    1.1e-6; the quadratic table of three positions had 4.2e-6 and 1.4e-5, as large as the
+    BEM's own deep error, 1.7e-6 against a finer BEM)."""
+    import warnings
+    from pybsem.bem import arcs, halfplane
+    from pybsem.validate import contact_cases as cc, contacts
+    case = cc.make_case("three_passive")
+    pts, band, _ = cc.sample_points(case)
+    s = contacts._solver(case.shape, "point", "quadratic", 1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        table = s.stress(pts, forces=case.forces, at=case.points, roles=case.roles)
+    cl = s._contact_set(case.forces, case.points, np.zeros(3, np.int64), 1, case.roles,
+                        None, None)
+    b = s.boundary
+    ef, em = loads.point_element_forces(b, cl.origins, cl.forces, moments=True)
+    cur = arcs.element_arcs(b).curved
+    assert np.all(arcs.element_arcs(b).group[cl.elements] < 0)     # on flat edges
+    af, am = arcs.arc_element_forces(b, cl.origins, cl.forces, np.full(3, -1))
+    J = (b.arcs.radius[cur] * b.arcs.span[cur] / b.lengths[cur])[None, :, None]
+    ef[:, cur], em[:, cur] = af[:, cur] / J, am[:, cur] / J
+    T = np.ascontiguousarray(loads.element_tractions(b, ef, em).T)
+    T = arcs.curvature_correction(s, T)
+    f, o = cl.forces, cl.origins
+    T = arcs.exact_resultants(s, T, np.vstack([f.T, o[:, 0] * f[:, 1] - o[:, 1] * f[:, 0]]))
+    key = s._key(pts)
+    N2 = 2 * b.n_elements
+    exact = (halfplane.flamant_stress_groups(pts, o, f, np.zeros(3, np.int64), 1,
+                                             "numba").reshape(-1)
+             + s._operator(pts, key) @ T[:N2].sum(1)
+             + s._operator_linear(pts, key) @ T[N2:].sum(1)).reshape(-1, 3)
+    S = 2.64e6
+    for name, tol in (("deep", 5e-7), ("2-5mm", 2e-6)):
+        m = band == name
+        assert np.abs(table - exact)[m].max() < tol * S, name
 
 # -- the solver's point and hertz models ----------------------------------------------------
 def _diametral(x, y, R, P):

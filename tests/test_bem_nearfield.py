@@ -186,8 +186,8 @@ def test_contacts_on_vertex_arcs_any_direction():
     """Active contacts on the true vertex arcs, at their ends and inside, pushing along the
     inward normal, along the tangent (the line of action touches the arc) or tilted: each
     enters at its given point (on the arc), the batched call equals the loop, and the
-    reported imbalance is the data's (moment to 1e-6 of |F| times the size: the quadratic
-    interpolation of the table between its three points on an arc chord)."""
+    reported imbalance is the data's (moment to 1e-6 of |F| times the size: the cubic
+    interpolation of the table between its four points on an arc chord)."""
     oc = octagon()
     s = pybsem.StressSolver(oc, load_model="point")
     pts, roles = [], []

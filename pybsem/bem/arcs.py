@@ -312,15 +312,16 @@ def remainder_table(solver):
     if arcs.curved.size == 0:
         return loads.remainder_table(b, solver.backend)
     N = b.n_elements
-    el = np.repeat(np.arange(N), loads.TABLE_XI.size)
+    n = loads.TABLE_XI.size
+    el = np.repeat(np.arange(N), n)
     xi = np.tile(loads.TABLE_XI, N)
-    src = np.repeat(arc_points(b, el, xi), 2, axis=0)                 # (6N, 2)
-    unit = np.tile(np.eye(2), (3 * N, 1))
+    src = np.repeat(arc_points(b, el, xi), 2, axis=0)                 # (2nN, 2)
+    unit = np.tile(np.eye(2), (n * N, 1))
     ef, em = loads.point_element_forces(b, src, unit, backend=solver.backend, moments=True)
     af, am = arc_element_forces(b, src, unit, np.repeat(arcs.group[el], 2))
     cur = arcs.curved
     ef[:, cur], em[:, cur] = af[:, cur], am[:, cur]
-    T = np.ascontiguousarray(loads.element_tractions(b, ef, em).T)   # (4N, 6N)
+    T = np.ascontiguousarray(loads.element_tractions(b, ef, em).T)   # (4N, 2nN)
     # per unit chord length: the chord carries t_R at its point of the same angle
     J = arcs.radius[cur] * arcs.span[cur] / b.lengths[cur]
     for off in (0, 2 * N):

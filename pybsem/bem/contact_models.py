@@ -97,16 +97,18 @@ def linear_modes(reg, B1, X, bal, boundary):
 
 
 def point_table_loads(cl, n_elements):
-    """Sparse (k, 6N) load on the columns of the remainder table."""
+    """Sparse (k, 8N) load on the columns of the remainder table
+    (:data:`pybsem.bem.loads.TABLE_COLUMNS` per element)."""
+    nc = loads.TABLE_COLUMNS
     cols, vals = loads.table_columns(cl.elements, cl.xi, cl.forces)
-    return sp.csr_matrix((vals.reshape(-1), (np.repeat(cl.particle, 6), cols.reshape(-1))),
-                         shape=(cl.n_particles, 6 * n_elements))
+    return sp.csr_matrix((vals.reshape(-1), (np.repeat(cl.particle, nc), cols.reshape(-1))),
+                         shape=(cl.n_particles, nc * n_elements))
 
 
 def point_stress(cl, points, R, n_elements, backend="numba"):
     """``point`` model: stresses (k, 3m) of the particles, and their table loads.
 
-    ``R`` (3m, 6N) is ``K @ remainder_table`` at the points (NaN rows outside)."""
+    ``R`` (3m, 8N) is ``K @ remainder_table`` at the points (NaN rows outside)."""
     Ts = point_table_loads(cl, n_elements)
     sigma = np.asarray(Ts @ R.T)
     sigma += halfplane.flamant_stress_groups(points, cl.origins, cl.forces, cl.particle,
@@ -345,12 +347,12 @@ class ContactModelMethods:
         return self._table
 
     def _remainder_operator(self, p, key):
-        """``K @ remainder_table`` at the points (3m, 6N), cached like the operator."""
+        """``K @ remainder_table`` at the points (3m, 8N), cached like the operator."""
         R = self._rem_ops.get(key)
         if R is not None:
             self._rem_ops.move_to_end(key)
             return R
-        self._check_operator_memory(p.shape[0], 12, "point-load")
+        self._check_operator_memory(p.shape[0], 3 + 3 * loads.TABLE_XI.size, "point-load")
         N2 = 2 * self.n_elements
         T = self._remainder_table()
         K = self._operator(p, key)

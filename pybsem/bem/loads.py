@@ -432,46 +432,63 @@ def hertz_strips(P, Q, R_star, E_star, mu):
 # ---------------------------------------------------------------------------------------
 # the per-shape table of point-force remainders
 # ---------------------------------------------------------------------------------------
-#: positions on an element where the remainder of a unit force is tabulated (the ends
-#: as one-sided limits: the remainder jumps where the boundary has a kink)
-TABLE_XI = np.array([1e-7, 0.5, 1.0 - 1e-7])
+#: positions on an element where the remainder of a unit force is tabulated: the four
+#: Gauss-Lobatto points of cubic interpolation (the ends as one-sided limits: the remainder
+#: jumps where the boundary has a kink). With the three points 0, 1/2, 1 of quadratic
+#: interpolation its error, O(L^3) times a factor of the force's position on its element,
+#: was as large as the BEM's own and of either sign: three_passive's deep error against a
+#: finer BEM fell 25.6x, 2.6x, 8.3x per halving 2 -> 1 -> 0.5 -> 0.25 mm (docs/bem.md)
+TABLE_XI = np.array([1e-7, 0.5 - 0.5 / math.sqrt(5.0), 0.5 + 0.5 / math.sqrt(5.0),
+                     1.0 - 1e-7])
+#: the interpolation nodes of :data:`TABLE_XI` (the ends at 0 and 1)
+_TABLE_NODES = np.array([0.0, TABLE_XI[1], TABLE_XI[2], 1.0])
+#: table columns per element: a unit force along x and y at each position
+TABLE_COLUMNS = 2 * TABLE_XI.size
 
 
 def remainder_table(boundary, backend="numba"):
-    """Remainder tractions of unit point forces at the table positions: (4N, 6N).
+    """Remainder tractions of unit point forces at the table positions: (4N, 8N).
 
-    Column ``6 j + 2 a + i`` is the per-element traction ``t_R`` (Pa per N/m, layout
+    Column ``8 j + 2 a + i`` is the per-element traction ``t_R`` (Pa per N/m, layout
     ``[t_x0, t_y0, t_x1, ...]`` of the element means, then the same of the linear
     Legendre coefficients, :func:`element_tractions`) of a unit force along axis ``i`` at
     ``start_j + TABLE_XI[a] L_j tau_j``. A force at ``xi`` on element ``j`` has the
-    remainder ``sum_a phi_a(xi) (F_x col(j, a, 0) + F_y col(j, a, 1))`` with the
-    quadratic Lagrange weights :func:`table_weights` (interpolation error
-    ``O(L^3)`` of the remainder's smooth dependence on the force's position).
+    remainder ``sum_a phi_a(xi) (F_x col(j, a, 0) + F_y col(j, a, 1))`` with the cubic
+    Lagrange weights :func:`table_weights` (interpolation error ``O(L^4)`` of the
+    remainder's smooth dependence on the force's position).
     """
     b = boundary
     N = b.n_elements
+    n = TABLE_XI.size
     src = (b.starts[:, None, :] + (TABLE_XI[None, :, None] * b.lengths[:, None, None])
-           * b.tangents[:, None, :])                                  # (N, 3, 2)
-    src = np.repeat(src.reshape(-1, 2), 2, axis=0)                    # (6N, 2)
-    unit = np.tile(np.eye(2), (3 * N, 1))                             # (6N, 2)
-    # no linear_weights here: they vary within an element faster than the quadratic
-    # interpolation in the source position follows (a point force at a node has no
-    # remainder on the next element's line anyway)
+           * b.tangents[:, None, :])                                  # (N, n, 2)
+    src = np.repeat(src.reshape(-1, 2), 2, axis=0)                    # (2nN, 2)
+    unit = np.tile(np.eye(2), (n * N, 1))                             # (2nN, 2)
+    # no linear_weights here: they vary within an element faster than the interpolation
+    # in the source position follows (a point force at a node has no remainder on the
+    # next element's line anyway)
     ef, em = point_element_forces(b, src, unit, backend=backend, moments=True)
-    return np.ascontiguousarray(element_tractions(b, ef, em).T)       # (4N, 6N)
+    return np.ascontiguousarray(element_tractions(b, ef, em).T)       # (4N, 2nN)
 
 
 def table_weights(xi):
-    """Quadratic Lagrange weights (k, 3) at ``xi`` for the nodes 0, 1/2, 1."""
-    x = np.asarray(xi, float)
-    return np.column_stack([2 * (x - 0.5) * (x - 1), -4 * x * (x - 1), 2 * x * (x - 0.5)])
+    """Cubic Lagrange weights (k, 4) at ``xi`` for the nodes 0, ``TABLE_XI[1:3]``, 1:
+    ``phi_a(x) = prod_{b != a} (x - x_b) / (x_a - x_b)``."""
+    x = np.asarray(xi, float).reshape(-1)
+    X = _TABLE_NODES
+    w = np.ones((x.size, X.size))
+    for a in range(X.size):
+        for c in range(X.size):
+            if c != a:
+                w[:, a] *= (x - X[c]) / (X[a] - X[c])
+    return w
 
 
 def table_columns(elements, xi, forces):
-    """Columns (k, 6) and values (k, 6) of point forces in the remainder table."""
+    """Columns (k, 8) and values (k, 8) of point forces in the remainder table."""
     e = np.asarray(elements, np.int64)
-    w = table_weights(xi)                                             # (k, 3)
-    cols = 6 * e[:, None] + np.arange(6)[None, :]
+    w = table_weights(xi)                                             # (k, 4)
+    cols = TABLE_COLUMNS * e[:, None] + np.arange(TABLE_COLUMNS)[None, :]
     f = np.asarray(forces, float).reshape(-1, 2)
-    vals = (w[:, :, None] * f[:, None, :]).reshape(-1, 6)
+    vals = (w[:, :, None] * f[:, None, :]).reshape(-1, TABLE_COLUMNS)
     return cols, vals
