@@ -391,3 +391,43 @@ def test_wall_contacts_do_not_depend_on_the_list_builds(lmp, tmp_path, neigh):
     ref = final("delay 0 every 1 check yes")
     assert float(ref.split()[4]) > 10.0    # it bounced: vy = +20 m/s less the damping's share
     assert final(neigh) == ref
+
+
+def test_bar_warning_for_the_uniaxial_case(lmp, tmp_path):
+    """docs/breakage.md's failing case: the 10 kg bar of inputs/uniaxial.in (kn 6e8, zeta 0.3,
+    C 2e5, dt 1e-5) on 63 contacts with octagons of 3.14 kg (31 with a flat top edge, one
+    with a vertex up): unstable below M_min = 10.15 kg (the limit 0.986e-5 s); no warning at
+    dt = 0.98e-5 s or with M = 10.2 kg."""
+    import shutil
+    from pathlib import Path
+
+    shutil.copy(Path(__file__).resolve().parents[1] / "inputs" / "shapes.txt", tmp_path / "shapes.txt")
+    OCT, R, a, rho = 4, 0.019997198544229922, 0.001, 2500.0
+    kn, zeta, C = 6e8, 0.3, 2e5
+    parts = []
+    for k in range(32):
+        th = 0.0 if k == 31 else math.pi / 8      # 31 flat tops (2 contacts), one vertex up
+        top = R if k == 31 else R * math.sin(3 * math.pi / 8)
+        parts.append((0.05 * k, -top, OCT, th))    # every top at y = 0
+    m = rho * 0.001256637061                       # the octagon's area (shapes.txt)
+    k_bar, c = 63 * kn, C + 63 * 2 * zeta * math.sqrt(kn * m)
+
+    def run(M, dt):
+        script = (header((-0.05, 1.6, -0.05, 0.05)) + particles(parts, density=rho)
+                  + physics(kn=kn, kt=1.2e7, zeta=zeta, dt=dt)
+                  + f"fix bar all bsem/bar y {a - 1e-6!r} force 0.0 mass {M!r} damping {C!r}\n"
+                  + "run 0\n")
+        return _bar_warning(lmp.run(script, tmp_path).check().output)
+
+    lines = run(10.0, 1e-5)
+    assert len(lines) == 1
+    w = math.sqrt(k_bar / 10.0)
+    z = c / (2 * 10.0 * w)
+    dt_limit = (2 / w) * (math.sqrt(1 + z * z) - z)
+    assert dt_limit == pytest.approx(0.986e-5, rel=1e-3)
+    assert lines[0].startswith("WARNING: fix bar bsem/bar: the bar (mass M = 10 kg) on n_c = 63 "
+                               "contacts at step 0 is unstable at dt = 1e-05 s: velocity-Verlet "
+                               f"needs dt < (2/w)(sqrt(1+z^2) - z) = {dt_limit:.6g} s"), lines[0]
+    assert f"a mass above {1e-5 * (k_bar * 1e-5 + 2 * c) / 4:.6g} kg" in lines[0]
+    assert not run(10.0, 0.98e-5)
+    assert not run(10.2, 1e-5)
