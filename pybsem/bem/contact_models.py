@@ -6,7 +6,7 @@ solver's traction-to-stress operator at the points.
 
 - ``point``: ``t_R`` comes from the per-shape table of point-force remainders
   (:func:`pybsem.bem.loads.remainder_table`), so ``K t_R`` is a few columns of the cached
-  product ``K @ table`` per contact (6: three table positions, two force components).
+  product ``K @ table`` per contact (8: four table positions, two force components).
   Per particle the cost is O(points x contacts): those columns and the Flamant fields.
 - ``hertz``: ``t_R`` is integrated per contact (the patch size depends on the force), for
   all strips of all particles in one compiled loop (:mod:`pybsem.bem.patches`), and
