@@ -183,16 +183,17 @@ class StressSolver(contact_models.ContactModelMethods, PointChecks, MemoryChecks
         self._linear = load_model != "paper"
         system = assembly.assemble(b, self.nu_kernel, G, scheme, backend, self._linear)
         self.displacement_nodes = system.points
-        self._reg = regularise.RegularisedSolver(system.A, system.B, system.points,
-                                                 b.midpoints, regularisation)
+        # the factorisation is needed only here: a local, freed with the set-up's arrays
+        reg = regularise.RegularisedSolver(system.A, system.B, system.points, b.midpoints,
+                                           regularisation)
         B1 = system.B1
         del system          # A is in the factorisation now: free it before X is formed
-        X = self._reg.traction_to_displacement()          # (2n, 2N), t in Pa -> u in m
+        X = reg.traction_to_displacement()                # (2n, 2N), t in Pa -> u in m
         self._bal = regularise.balancing_factors(b.midpoints, b.lengths)
         if self._linear:
             self._E1, self._W1, self._XP1 = contact_models.linear_modes(
-                self._reg, B1, X, self._bal, b)
-        del B1
+                reg, B1, X, self._bal, b)
+        del B1, reg
         self._XP = regularise.apply_balancing(X, self._bal, inplace=True)
         self._E = regularise.imbalance_operator(b.midpoints, b.lengths)
         self._ops = OrderedDict()
