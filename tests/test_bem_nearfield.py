@@ -223,3 +223,28 @@ def test_contacts_on_vertex_arcs_any_direction():
     for i in info:                                     # measured 4e-7 of the scale at most
         assert np.abs(i.force - i.contact_force).max() < 1e-9 * 1e4
         assert abs(i.moment - i.contact_moment) < 1e-6 * scale
+
+
+def test_traction_free_boundary_stations():
+    """On the boundary stations of the contact validation (0.1 um deep, at least 1 mm from
+    every contact) the traction is zero: ``|sigma . n|`` there is an exact error measure
+    (point model, quadratic). Measured 2026-12-18 (5cddaa3): three_passive at 1 mm 5.6e-4
+    of S, active_corner at 0.5 mm 1.1e-3 (the remainder traction's per-element mean and
+    linear part next to the loaded vertex arc; 7.1e-3 at 1 mm); the FEM reference's own
+    is 1.6e-3 and 3.8e-3 (docs/validation.md, "The boundary band, what limits it")."""
+    import warnings
+    from pybsem.validate import contact_cases as cc, contacts
+    for name, h, tol in (("three_passive", 1e-3, 1e-3), ("active_corner", 5e-4, 2e-3)):
+        case = cc.make_case(name)
+        pts, band, _ = cc.sample_points(case)
+        m = band == "boundary"
+        o = case.outline
+        _, n, _ = o.frame(o.project(pts[m]))
+        s = contacts._solver(case.shape, "point", "quadratic", h)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sig = s.stress(pts[m], forces=case.forces, at=case.points, roles=case.roles)
+        t = np.c_[sig[:, 0] * n[:, 0] + sig[:, 2] * n[:, 1],
+                  sig[:, 2] * n[:, 0] + sig[:, 1] * n[:, 1]]
+        S = {"three_passive": 2.64e6, "active_corner": 2.03e6}[name]
+        assert np.hypot(*t.T).max() < tol * S, name
