@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from . import arc_strips, arcs, coupling, halfplane, imbalance, loads, regularise
 from .patches import hertz_strip_arrays, strip_element_forces_many
+from .table_product import table_product
 from .boundary import _as_points
 
 __all__ = ["ContactModelMethods", "ContactLoads", "effective_modulus", "point_table_loads", "point_stress",
@@ -110,7 +111,7 @@ def point_stress(cl, points, R, n_elements, backend="numba"):
 
     ``R`` (3m, 8N) is ``K @ remainder_table`` at the points (NaN rows outside)."""
     Ts = point_table_loads(cl, n_elements)
-    sigma = np.asarray(Ts @ R.T)
+    sigma = table_product(Ts, R.T, backend)
     sigma += halfplane.flamant_stress_groups(points, cl.origins, cl.forces, cl.particle,
                                              cl.n_particles, backend).reshape(
                                                  cl.n_particles, -1)
