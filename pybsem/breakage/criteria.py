@@ -226,7 +226,9 @@ class BemEvaluator:
 
     ``ev.bound(forces, at)``: the screening bound (eq. 6 for a disk, eq. 7 with
     ``C_POLY_OF[criterion]``); ``ev(forces, at, roles, vertices, edges)`` the
-    :class:`Criterion`. ``ev.solver``, ``ev.points`` (the coarse points), ``ev.depth``.
+    :class:`Criterion`; ``ev.many(loads)`` those of several particles of this shape, their
+    coarse points in one product. ``ev.solver``, ``ev.points`` (the coarse points),
+    ``ev.depth``.
     """
 
     def __init__(self, shape, thickness=1.0, criterion="bem", grid=31, element_length=None,

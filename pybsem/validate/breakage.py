@@ -8,7 +8,9 @@ the page, its figures and CSVs (:mod:`pybsem.validate.breakage_report`):
    every criterion;
 2. ``weibull-d<D>``: ``--single --n N`` with Weibull strengths at three diameters;
 3. ``compression``: one-dimensional compression of ``inputs/compression1d.in`` (50 x 40 =
-   2000 grains) with the ``octahedral`` criterion, on 2 ranks (``--ranks``);
+   2000 grains) with the ``octahedral`` criterion, on 2 ranks (``--ranks``); with
+   ``--ranks 1`` also ``compression-2ranks``, the same run on 2 ranks (the statistics on 1
+   and 2 ranks at 2000 grains);
 4. ``criteria-<criterion>``: the same input at 14 x 14 = 196 grains with each criterion,
    and ``criteria-octahedral-2ranks``, the octahedral one again on 2 ranks (validation 3's
    statistics on 1 and 2 ranks).
@@ -119,6 +121,8 @@ def crush_runs(plan: Plan):
                  "--levels"] + [repr(f) for f in plan.forces(nx)] + weib)
 
     runs.append(("compression", packing(*plan.scene, plan.criterion), plan.ranks))
+    if plan.ranks == 1:     # validation 3's statistics on 1 and 2 ranks, at its own size
+        runs.append(("compression-2ranks", packing(*plan.scene, plan.criterion), 2))
     for c in CRITERIA:
         runs.append((f"criteria-{c}", packing(*plan.criteria_scene, c), 1))
     # the same statistics on 1 and 2 ranks: validation 3's criterion on the smaller scene
@@ -213,7 +217,8 @@ def _parser():
     p.add_argument("--quick", action="store_true",
                    help="tiny scenes and counts (minutes; the numbers are not the page's)")
     p.add_argument("--ranks", type=int, choices=(1, 2), default=2,
-                   help="ranks of validation 3's compression (default 2, mpiexec -n 2)")
+                   help="ranks of validation 3's compression (default 2, mpiexec -n 2); with "
+                        "1, also compression-2ranks: the same run on 2 ranks")
     p.add_argument("--only", nargs="+", metavar="NAME",
                    help="run only these (prefixes: single, weibull, compression, criteria)")
     p.add_argument("--rerun", action="store_true", help="repeat runs kept from before")

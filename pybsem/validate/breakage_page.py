@@ -163,6 +163,7 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
             f" McDowell's argument in 2D (the smallest grains carry the load, their strength "
             f"~ d^(-2/m), a fractal grading leaves e ~ d_min^(2 - D_f)) predicts a slope "
             f"-(2 - D_f) m / 2 = {mcdowell(v['df_mass'], plan.m):.3f} for the measured D_f.")
+    big2 = _two_ranks_big(plan, big, packs.get("compression-2ranks"), commit, when)
     two = packs.get(f"criteria-{plan.criterion}-2ranks")
     ranks = ("\nOn 2 ranks: no run in the runs directory (`criteria-" + plan.criterion
              + "-2ranks`, the statistics on 1 and 2 ranks, needs both shared cores at once; an "
@@ -190,7 +191,7 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
 {_pack_row(run.name, v, run)}
 
 ({commit(run.record)}; {when(run.record)}.)
-
+{big2}
 - **Yield stress** {_mpa(v.get('yield_stress'))}: where the two straight parts of ln e
   against ln sigma meet (least-squares fit of two lines continuous at the break, every
   break point tried: `breakage_analysis.yield_stress`). Slope before it
@@ -216,6 +217,52 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
 ![compression](figures/breakage_compression.png)
 
 ![grading](figures/breakage_grading.png)
+"""
+
+
+def _two_ranks_big(plan, big, two, commit, when):
+    """The 1-vs-2-rank table of the full-size compression ('' without both runs)."""
+    if big is None or two is None:
+        return ""
+    (r1, v1), (r2, v2) = big, two
+
+    def rel(key):
+        a, b = v1.get(key), v2.get(key)
+        return "" if a is None or b is None or a == 0 else f" ({b / a - 1:+.1%})"
+
+    y1, y2 = v1.get("yield_stress"), v2.get("yield_stress")
+    stopped = ("" if v2["complete"] else
+               f" The 2-rank run had finished {v2['levels']} of its {len(plan.stresses)} "
+               "levels when the page was written (a stopped run continues from its last "
+               "restart when the command is given again); its row is of those levels, so "
+               "compare it with the 1-rank run level by level (below).")
+    n = min(len(r1.stress), len(r2.stress))
+    levels = "\n".join(
+        f"| {k + 1} | {r1.stress[k] / 1e6:.3g} | {r1.void_ratio[k]:.4f} | {r2.void_ratio[k]:.4f} "
+        f"| {r2.void_ratio[k] / r1.void_ratio[k] - 1:+.2%} | {int(r1.particles[k])} | "
+        f"{int(r2.particles[k])} |" for k in range(n))
+    return f"""
+The same run on 2 ranks (`mpiexec -n 2`, each rank owning half of the grains; the same
+input, options and seed):
+
+{TABLE}
+{_pack_row('1 rank', v1, r1)}
+{_pack_row('2 ranks', v2, r2)}
+
+(2 ranks: {commit(r2.record)}; {when(r2.record)}.) On 2 ranks: yield stress
+{_mpa(y2)} against {_mpa(y1)}{rel('yield_stress')}, NCL slope
+{_f(v2.get('ncl_slope'), '.3f')} against {_f(v1.get('ncl_slope'), '.3f')}{rel('ncl_slope')},
+D_f (number) {_f(v2.get('df_number'), '.2f')} against {_f(v1.get('df_number'), '.2f')},
+{v2['broken']} against {v1['broken']} splits{rel('broken')}, mass change
+{v2['mass_change']:.1e} against {v1['mass_change']:.1e}, {v2['lost']} and {v1['lost']}
+particles lost. The forces are summed in another order on 2 ranks and a DEM is chaotic:
+the difference in the last bits grows, the two runs break other grains at other cycles
+from the first levels on, and they are compared by these statistics, not event by
+event.{stopped}
+
+| level | bar stress (MPa) | e, 1 rank | e, 2 ranks | e: 2 / 1 - 1 | particles, 1 rank | particles, 2 ranks |
+|---|---|---|---|---|---|---|
+{levels}
 """
 
 
