@@ -79,7 +79,7 @@ def test_held_bytes_is_what_tracemalloc_counts():
     finally:
         tracemalloc.stop()
     counted = held_bytes(ev)
-    # measured: 42.029 MB against 42.043 MB at grid 31 (0.03 %); tens of MB at grid 21
+    # measured: 29.245 MB against 29.261 MB at grid 31 (0.05 %); 20.9 MB at grid 21
     assert counted > 1e7
     assert counted == pytest.approx(traced, rel=0.01)
     # a view is its base's bytes, counted once

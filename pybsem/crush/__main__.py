@@ -114,7 +114,7 @@ def _parser():
                    help="packing, bem criteria: bound of each rank's cache of BEM evaluators "
                         "(MiB; least recently used evicted first and rebuilt when their shape "
                         "comes again, the same values; inf: no bound; default "
-                        f"{DEFAULT_CACHE_BYTES / 2 ** 20:g}, about 50 octagons of the 1D "
+                        f"{DEFAULT_CACHE_BYTES / 2 ** 20:g}, about 70 octagons of the 1D "
                         "compression scene); a --resume may change it")
     p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
                    help="packing: a LAMMPS -var NAME VALUE for the input (repeatable)")

@@ -2,7 +2,7 @@
 (docs/breakage.md 6c).
 
 An evaluator (:class:`~pybsem.breakage.criteria.BemEvaluator`) holds its solver's dense
-set-up and the stress operators of its evaluation points: about 40 MB for an octagon of
+set-up and the stress operators of its evaluation points: 29.2 MB for an octagon of
 the 1D compression scene at 1 mm elements (232 elements, 753 coarse points). Nearly every
 fragment is a new shape, so a packing run builds one per fragment evaluated; without a
 bound the 196-grain ``bem`` run held over 13 GB. :class:`EvaluatorCache` keeps them least
@@ -29,7 +29,7 @@ import numpy as np
 
 __all__ = ["DEFAULT_CACHE_BYTES", "held_bytes", "EvaluatorCache", "check_cache_bytes"]
 
-#: default bound of one rank's evaluators (bytes): ~50 octagon evaluators of 40 MB
+#: default bound of one rank's evaluators (bytes): ~70 octagon evaluators of 29 MB
 DEFAULT_CACHE_BYTES = 2.0 * 2 ** 30
 
 
