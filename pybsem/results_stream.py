@@ -8,8 +8,9 @@ the dump is read (how many particles of each shape), so rank 0 creates all of th
 datasets at once, with their storage allocated and never filled (``H5D_ALLOC_TIME_EARLY``,
 ``H5D_FILL_TIME_NEVER``), and reads back where each chunk lies in the file. Every rank
 then writes the rows it computed straight to those bytes (``os.pwrite``, the aligned
-bulk with ``O_DIRECT``: :mod:`pybsem._direct_io`): nothing is funnelled through rank 0, and the file is the same, byte for byte in every dataset,
-whatever the number of ranks and however the particles are batched.
+bulk with ``O_DIRECT``: :mod:`pybsem._direct_io`): nothing is funnelled through rank 0,
+and the file is the same, byte for byte in every dataset, whatever the number of ranks
+and however the particles are batched.
 
 :class:`DumpLayout` (picklable) is what the ranks share; :class:`RowWriter` writes rows.
 """
