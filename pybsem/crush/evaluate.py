@@ -88,23 +88,28 @@ class Criteria:
             return characteristic_stress(self.criterion, c.forces, c.points, shape.area, self.t)
         index = int(dump.particle(pid)["shape"])
         got = self._evaluator(index, shape)
-        ev, used = got[0], got[1]
+        ev = got[0]
         if ev.bound(c.forces, c.points) < strength:
             self.cost.screened += 1
             return None
-        self.cost.evaluated += 1
-        self.cost.solves_reused += int(used)
         t0 = time.perf_counter()
         crit = ev(c.forces, c.points, list(c.role), c.vertex, c.edge)
-        dt = time.perf_counter() - t0
-        # the first solve of a shape builds the solver's lazy operators: counted as building
+        self._count_solves(got, index, 1, time.perf_counter() - t0)
+        return crit
+
+    def _count_solves(self, got, index, n, dt):
+        """``n`` particles of shape ``index`` evaluated in ``dt`` seconds by the evaluator
+        ``got = [evaluator, used]``: the first solve of a shape builds the solver's lazy
+        operators, so it counts as building, the others as reusing it."""
+        used = got[1]
+        self.cost.evaluated += n
+        self.cost.solves_reused += n - (0 if used else 1)
         if used:
             self.cost.solve_seconds += dt
         else:
             self.cost.build_seconds += dt
         got[1] = True
         self.cache.measure(index)
-        return crit
 
     def many(self, dump, pids, strengths) -> dict:
         """{pid: Criterion} of the particles ``pids`` (each with contacts) that are not
@@ -120,7 +125,7 @@ class Criteria:
         out = {}
         for index, group in by_shape.items():
             got = self._evaluator(index, dump.shapes[index - 1])
-            ev, used = got[0], got[1]
+            ev = got[0]
             todo, loads = [], []
             for pid in group:
                 c = dump.local_frame(pid)
@@ -133,15 +138,7 @@ class Criteria:
                 continue
             t0 = time.perf_counter()
             found = ev.many(loads)
-            dt = time.perf_counter() - t0
-            self.cost.evaluated += len(todo)
-            self.cost.solves_reused += len(todo) - (0 if used else 1)
-            if used:
-                self.cost.solve_seconds += dt
-            else:
-                self.cost.build_seconds += dt
-            got[1] = True
-            self.cache.measure(index)
+            self._count_solves(got, index, len(todo), time.perf_counter() - t0)
             out.update(zip(todo, found))
         return out
 
