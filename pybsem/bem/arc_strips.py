@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from . import loads
-from .arcs import _WG, _XG, _graded_panels, curvature_correction, element_arcs, \
+from .arcs import _WG, _XG, _flamant_on_arc, curvature_correction, element_arcs, \
     exact_resultants, arc_element_forces
 
 __all__ = ["strip_arc_forces", "point_arc_forces", "strip_arc_tractions"]
@@ -49,34 +49,6 @@ def _arc_coordinates(boundary, origin, element):
     Ltot = S[-1]
     s0 = np.mod(S[:-1] - S[element] + s_el + 0.5 * Ltot, Ltot) - 0.5 * Ltot
     return s0, length
-
-
-@numba.njit(cache=True)
-def _flamant_on_arc(ox, oy, fx, fy, cx, cy, r, a0, sp, xg, wg, bp, left, acc):
-    """Adds ``-int sigma . n ds`` of a point force ``f`` at ``o`` (off the circle) over
-    the arc piece ``[a0, a0 + sp]`` of the circle ``(c, r)`` and its first Legendre
-    moment in the angle to ``acc`` (fx, fy, mx, my): the general branch of
-    :func:`pybsem.bem.arcs._arc_loop` (panels graded towards the piece's closest point),
-    ``bp`` (80,) and ``left`` (40,) its work arrays."""
-    nb = _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left)
-    for k in range(nb - 1):
-        lo, hi = bp[k], bp[k + 1]
-        if hi - lo <= 0.0:
-            continue
-        for q in range(xg.size):
-            b = 0.5 * (lo + hi) + 0.5 * (hi - lo) * xg[q]
-            w = 0.5 * (hi - lo) * wg[q] * r
-            beta = a0 + b
-            nx, ny = math.cos(beta), math.sin(beta)
-            xx = cx + r * nx - ox
-            xy = cy + r * ny - oy
-            r2 = xx * xx + xy * xy
-            k0 = (2.0 / math.pi) * (fx * xx + fy * xy) * (xx * nx + xy * ny) / (r2 * r2)
-            lg = 2.0 * b / sp - 1.0
-            acc[0] += w * k0 * xx
-            acc[1] += w * k0 * xy
-            acc[2] += w * k0 * xx * lg
-            acc[3] += w * k0 * xy * lg
 
 
 @numba.njit(cache=True)

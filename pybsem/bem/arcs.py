@@ -235,55 +235,71 @@ def _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left):
 
 
 @numba.njit(cache=True)
+def _flamant_on_arc(ox, oy, fx, fy, cx, cy, r, a0, sp, xg, wg, bp, left, acc):
+    """Adds ``-int sigma . n ds`` of a point force ``f`` at ``o`` (off the circle) over
+    the arc piece ``[a0, a0 + sp]`` of the circle ``(c, r)``, ``t_R = (2/pi) (F . x)
+    (x . n) x / r^4`` (item 2), and its first Legendre moment in the angle to ``acc``
+    (fx, fy, mx, my), Gauss-Legendre ``(xg, wg)`` on panels graded towards the piece's
+    closest point (:func:`_graded_panels`; ``bp`` (80,) and ``left`` (40,) its work
+    arrays)."""
+    nb = _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left)
+    for k in range(nb - 1):
+        lo, hi = bp[k], bp[k + 1]
+        if hi - lo <= 0.0:
+            continue
+        for q in range(xg.size):
+            b = 0.5 * (lo + hi) + 0.5 * (hi - lo) * xg[q]
+            w = 0.5 * (hi - lo) * wg[q] * r            # ds = rho d beta
+            beta = a0 + b
+            nx, ny = math.cos(beta), math.sin(beta)
+            xx = cx + r * nx - ox
+            xy = cy + r * ny - oy
+            r2 = xx * xx + xy * xy
+            k0 = (2.0 / math.pi) * (fx * xx + fy * xy) * (xx * nx + xy * ny) / (r2 * r2)
+            tx = k0 * xx
+            ty = k0 * xy
+            lg = 2.0 * b / sp - 1.0
+            acc[0] += w * tx
+            acc[1] += w * ty
+            acc[2] += w * tx * lg
+            acc[3] += w * ty * lg
+
+
+@numba.njit(cache=True)
 def _arc_loop(src, frc, sgroup, elems, group, C, rho, start, span, xg, wg, out, mom):
     two_pi = 2.0 * math.pi
-    left = np.empty(40)
+    bp, left, acc = np.empty(80), np.empty(40), np.zeros(4)
     for c in range(src.shape[0]):
         ox, oy = src[c, 0], src[c, 1]
         fx, fy = frc[c, 0], frc[c, 1]
         for ii in range(elems.size):
             e = elems[ii]
             cx, cy, r, a0, sp = C[e, 0], C[e, 1], rho[e], start[e], span[e]
-            same = sgroup[c] == group[e]
+            if sgroup[c] != group[e]:      # panels graded towards the closest point
+                acc[:] = 0.0
+                _flamant_on_arc(ox, oy, fx, fy, cx, cy, r, a0, sp, xg, wg, bp, left, acc)
+                out[c, e, 0] += acc[0]
+                out[c, e, 1] += acc[1]
+                mom[c, e, 0] += acc[2]
+                mom[c, e, 1] += acc[3]
+                continue
+            # the source's own circle: one panel (its t_R is a first harmonic of the angle)
+            if sp <= 0.0:
+                continue
             alpha = math.atan2(oy - cy, ox - cx)
-            # panels (relative angles in [0, sp]): one for the source's own circle (its
-            # t_R is a first harmonic of the angle), else graded towards the closest point
-            bp = np.empty(80)
-            nb = 0
-            if same:
-                bp[0] = 0.0
-                bp[1] = sp
-                nb = 2
-            else:
-                nb = _graded_panels(ox, oy, cx, cy, r, a0, sp, bp, left)
-            for k in range(nb - 1):
-                lo, hi = bp[k], bp[k + 1]
-                if hi - lo <= 0.0:
-                    continue
-                for q in range(xg.size):
-                    b = 0.5 * (lo + hi) + 0.5 * (hi - lo) * xg[q]
-                    w = 0.5 * (hi - lo) * wg[q] * r            # ds = rho d beta
-                    beta = a0 + b
-                    if same:
-                        g = beta + alpha
-                        cg, sg = math.cos(g), math.sin(g)
-                        k0 = 1.0 / (two_pi * r)
-                        tx = k0 * ((1.0 - cg) * fx - sg * fy)
-                        ty = k0 * (-sg * fx + (1.0 + cg) * fy)
-                    else:
-                        nx, ny = math.cos(beta), math.sin(beta)
-                        xx = cx + r * nx - ox
-                        xy = cy + r * ny - oy
-                        r2 = xx * xx + xy * xy
-                        k0 = (2.0 / math.pi) * (fx * xx + fy * xy) * (xx * nx + xy * ny) \
-                            / (r2 * r2)
-                        tx = k0 * xx
-                        ty = k0 * xy
-                    lg = 2.0 * b / sp - 1.0
-                    out[c, e, 0] += w * tx
-                    out[c, e, 1] += w * ty
-                    mom[c, e, 0] += w * tx * lg
-                    mom[c, e, 1] += w * ty * lg
+            k0 = 1.0 / (two_pi * r)
+            for q in range(xg.size):
+                b = 0.5 * sp + 0.5 * sp * xg[q]
+                w = 0.5 * sp * wg[q] * r                   # ds = rho d beta
+                g = a0 + b + alpha
+                cg, sg = math.cos(g), math.sin(g)
+                tx = k0 * ((1.0 - cg) * fx - sg * fy)
+                ty = k0 * (-sg * fx + (1.0 + cg) * fy)
+                lg = 2.0 * b / sp - 1.0
+                out[c, e, 0] += w * tx
+                out[c, e, 1] += w * ty
+                mom[c, e, 0] += w * tx * lg
+                mom[c, e, 1] += w * ty * lg
 
 
 def arc_element_forces(boundary, sources, forces, source_group):
