@@ -22,7 +22,6 @@ Public API::
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 
 import numpy as np
@@ -36,7 +35,7 @@ DEFAULT_CACHE_BYTES = 2.0 * 2 ** 30
 def check_cache_bytes(value) -> float:
     """The bound in bytes (> 0; ``inf``: no bound), or a ValueError naming the value."""
     v = float(value)
-    if not v > 0 or math.isnan(v):
+    if not v > 0:                     # nan fails too
         raise ValueError(f"the evaluator cache bound must be > 0 bytes (inf: no bound), "
                          f"got {value!r}")
     return v
