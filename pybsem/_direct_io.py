@@ -3,8 +3,9 @@
 Writing gigabytes through the page cache costs the kernel's copy and page handling as
 system time on the writing core, and the dirty pages are written back later by kernel
 threads that compete with the ranks. ``O_DIRECT`` moves the bytes from the process's buffer
-to the device. Measured on the project's 2-core VM (2026-12-18): 2.5 GB in 1.1-1.9 s of wall
-time and 0.1 s of CPU, against 8-19 s and 5-6 s of system time through the page cache.
+to the device. Measured on the project's 2-core VM by ``bench/direct_io.py`` (2026-12-18):
+2.5 GB in 3.0-3.3 s of wall time and 0.3 s of system time, against 5.9-7.1 s and 5.6-7.0 s
+of system time through the page cache.
 
 ``O_DIRECT`` needs the file offset, the length and the buffer's address aligned to the
 device's block; ``ALIGN`` = 4096 bytes covers the usual 512 and 4096. :func:`split_aligned`
