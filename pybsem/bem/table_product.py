@@ -7,11 +7,11 @@ columns of the remainder table, :func:`pybsem.bem.contact_models.point_table_loa
     sigma[p, r] = sum_{j in row p} data[j] RT[indices[j], r]                    (1)
 
 scipy's CSR product runs (1) row by row over all ``3m`` stresses: each particle reads its
-~32 rows of ``RT`` (30 kB each at 1,265 points) from memory, ~1 MB per particle, so the
-product is bound by memory bandwidth (and two ranks share it). Here (1) runs over blocks
-of ``BLOCK`` stress columns: the block of ``RT`` (C x BLOCK, 1 MiB at C = 1024) stays in
-the L2 cache for every particle of the batch, and ``RT`` is read from memory once per
-batch. The same sums in the same order (j ascending) as scipy's.
+~32 rows of ``RT`` (30 kB each at 1,261 points), ~1 MB per particle, from a 31 MB array.
+Here (1) runs over blocks of ``BLOCK`` stress columns: the block of ``RT`` (C x BLOCK,
+1 MiB at C = 1024) stays in the L2 cache for every particle of the batch. 1.3x faster
+than scipy's per 1,024-particle batch (``bench/table_product.py``). The same sums in the
+same order (j ascending) as scipy's.
 """
 
 from __future__ import annotations
