@@ -197,3 +197,16 @@ def test_sections_without_runs_are_carried_over(tmp_path):
     assert (out / "figures" / "breakage_weibull.csv").read_text() == "diameter\n0.04\n"
     again = write_report(plan, crush_runs(plan), tmp_path / "runs", out).read_text()
     assert again.count("carried over") == 2 and page.index("## 3.") < page.index("## 4.")
+
+
+def test_a_longer_programme_continues_the_run():
+    """run_one resumes a run whose command gains levels after its own (and only then)."""
+    from pybsem.validate.breakage import _more_levels
+
+    old = ["-m", "pybsem.crush", "in", "--seed", "7", "--levels", "1.0", "2.0", "--d0", "0.04"]
+    new = old[:6] + ["1.0", "2.0", "4.0"] + old[8:]
+    assert _more_levels(old, new) == ["1.0", "2.0", "4.0"]
+    assert _more_levels(old, old) is None                                   # the same
+    assert _more_levels(old, new[:6] + ["1.0", "3.0", "4.0"] + old[8:]) is None  # changed
+    assert _more_levels(old, new[:4] + ["8"] + new[5:]) is None             # other seed
+    assert _more_levels(new, old) is None                                   # shorter

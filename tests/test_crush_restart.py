@@ -72,6 +72,25 @@ def test_restart_every_keeps_the_last_state(full_run, tmp_path, monkeypatch):
     assert (out / "breakage.csv").read_bytes() == (full_run / "breakage.csv").read_bytes()
 
 
+def test_programme_continued_past_its_end(full_run, tmp_path, monkeypatch):
+    """A finished run of the first two levels, resumed with --levels giving a third, ends
+    with the events, levels and gradings of the three-level run, bit for bit."""
+    monkeypatch.chdir(REPO)
+    out = tmp_path / "two"
+    i = RUN.index("--levels")
+    assert main(RUN[:i + 3] + RUN[i + 4:] + ["--out", str(out), "--restart-every", "1"]
+                + SMALL) == 0
+    assert len(_rows(out / "levels.csv")) == 2
+    assert main(["--resume", str(out), "--quiet", "--levels"] + RUN[i + 1:i + 4]) == 0
+    for name in ("breakage.csv", "levels.csv", "grading.csv"):
+        assert (out / name).read_bytes() == (full_run / name).read_bytes(), name
+    assert _summary(out) == _summary(full_run)
+    state = json.load(open(out / "restart" / "state.json"))
+    assert state["levels"] == [2e4, 1e5, 3e5]
+    assert state["argv"][state["argv"].index("--levels"):][:4] == ["--levels", "20000.0",
+                                                                   "100000.0", "300000.0"]
+
+
 def test_friction_history_continues_on_the_fragments(full_run):
     """Contacts of a parent away from its crack continue on the fragment on their side
     with the same force, the tangential part included (|F_t| estimated as
@@ -128,15 +147,29 @@ def test_stress_file_of_a_chosen_cycle(tmp_path, plugin_adds_shapes):
     assert not (out / "stress" / "cycle_0002.h5").exists()
 
 
+@pytest.fixture(scope="module")
+def stopped_run(tmp_path_factory, plugin_adds_shapes):
+    """A run of the first two levels stopped after its first cycle (a state to resume)."""
+    out = tmp_path_factory.mktemp("crush") / "stopped"
+    i = RUN.index("--levels")
+    assert main(RUN[:i + 3] + RUN[i + 4:] + ["--out", str(out), "--stop-after", "1"]
+                + SMALL) == 0
+    return out
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--resume", "DIR"], "state.json: no such file"),
     (["--resume", "DIR", "--strength", "1e6"], "only --quiet, --plot, --restart-every"),
+    (["--resume", "RUN", "--levels", "2e4", "3e5"], "must begin with the run's own 2"),
+    (["--resume", "RUN", "--levels", "2e4", "1e5"], "and add at least one"),
+    (["--resume", "RUN", "--levels", "2e4", "1e5", "-5"], "must be > 0 N"),
     (["--stop-after=-1", "--strength", "1e6", str(INPUT)], "--stop-after must be >= 0"),
     (["--save-cycles", "0", "--strength", "1e6", str(INPUT)], "--save-cycles must be >= 1"),
     (["--single", "--strength", "1e6", "--restart-every", "2"], "options of the packing mode"),
 ])
-def test_bad_resume_input(tmp_path, capsys, extra, message):
-    args = [str(tmp_path / "run") if x == "DIR" else x for x in extra]
+def test_bad_resume_input(tmp_path, capsys, extra, message, stopped_run):
+    args = [str(tmp_path / "run") if x == "DIR" else str(stopped_run) if x == "RUN" else x
+            for x in extra]
     with pytest.raises(SystemExit) as exc:
         main(args + ["--out", str(tmp_path / "never")] if "--resume" not in args else args)
     assert exc.value.code == 2 and message in capsys.readouterr().err

@@ -97,7 +97,9 @@ def _parser():
     p.add_argument("input", nargs="?", help="LAMMPS input of the packing (packing mode)")
     p.add_argument("--single", action="store_true", help="the single-particle test")
     p.add_argument("--levels", type=float, nargs="+",
-                   help="packing: bar force levels (N, > 0; default: the input's variable levels)")
+                   help="packing: bar force levels (N, > 0; default: the input's variable "
+                        "levels); with --resume, the run's own levels followed by more: the "
+                        "programme continues past its end")
     p.add_argument("--min-diameter", type=float, default=0.0,
                    help="packing: area-equivalent diameter (m) below which a particle never "
                         "breaks (the comminution limit; default 0)")
@@ -129,9 +131,10 @@ def _parser():
     p.add_argument("--resume", metavar="DIR",
                    help="packing: continue the run whose --out was DIR from its last restart "
                         "(DIR/restart/state.json), with the options it was started with; "
-                        "only --quiet, --plot, --restart-every, --stop-after and "
-                        "--bem-cache-mb may be given "
-                        "besides; start it from the directory the run was started in")
+                        "only --quiet, --plot, --restart-every, --stop-after, "
+                        "--bem-cache-mb and --levels (the run's levels followed by more) "
+                        "may be given besides; start it from the directory the run was "
+                        "started in")
     p.add_argument("--save-cycles", type=int, nargs="+", default=[], metavar="N",
                    help="packing: cycles (counted over all levels, from 1) whose stress file "
                         "DIR/stress/cycle_NNNN.h5 is written: the BEM stress of the particles "
@@ -394,20 +397,44 @@ def _write_packing(a, out, say, log, final=True):
             say(f"wrote {out / 'packing_sigma1.png'}")
 
 
+def _extend_levels(p, doc, levels):
+    """--resume DIR --levels F1 .. Fk: continue the programme past its end with more levels;
+    F1 .. Fn must be the run's own n levels (n < k). The state's levels and command line
+    become the longer programme."""
+    run = [float(f) for f in doc["levels"]]
+    if len(levels) <= len(run) or list(levels[:len(run)]) != run:
+        p.error(f"--resume with --levels: the levels must begin with the run's own "
+                f"{len(run)} ({' '.join(repr(f) for f in run)}) and add at least one")
+    if any(not (f > 0) for f in levels[len(run):]):
+        p.error(f"--levels: bar force levels must be > 0 N, got {levels[len(run):]}")
+    argv = list(doc["argv"])
+    if "--levels" in argv:
+        i = argv.index("--levels")
+        j = i + 1
+        while j < len(argv) and not argv[j].startswith("--"):
+            j += 1
+        del argv[i:j]
+    doc["argv"] = argv + ["--levels"] + [repr(f) for f in levels]
+    doc["levels"] = list(levels)
+
+
 def _resume_args(p, a, argv):
     """The options of the run to resume (its state file's command line), with the few that
     --resume may change."""
     from .checkpoint import CheckpointError, load_state
 
-    given = [k for k, v in vars(a).items() if k not in RESUME_OPTIONS and v != p.get_default(k)]
+    given = [k for k, v in vars(a).items() if k not in RESUME_OPTIONS + ("levels",)
+             and v != p.get_default(k)]
     if given:
         p.error(f"--resume DIR takes the options of the interrupted run; only --quiet, --plot, "
-                f"--restart-every, --stop-after and --bem-cache-mb may be given besides (got "
-                f"{', '.join('--' + k.replace('_', '-') for k in given)})")
+                f"--restart-every, --stop-after, --bem-cache-mb and a longer --levels may be "
+                f"given besides (got {', '.join('--' + k.replace('_', '-') for k in given)})")
     try:
         doc = load_state(a.resume)
     except CheckpointError as exc:
         p.error(str(exc))
+    if a.levels is not None:
+        _extend_levels(p, doc, a.levels)
     if doc.get("cwd") != os.getcwd():
         p.error(f"--resume {a.resume}: start it from {doc.get('cwd')} (the directory the run "
                 "was started in: the input's paths are relative to it)")

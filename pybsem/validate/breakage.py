@@ -65,6 +65,7 @@ class Plan:
     single_n: int = 200
     diameters: tuple = (0.02, 0.04, 0.08)
     stresses: tuple = (1.5e5, 3e5, 6e5, 1e6, 1.6e6, 2.5e6)
+    more_stresses: tuple = (4e6, 6.3e6)  # validation 3's 1-rank run goes on: its NCL
     scene: tuple = (50, 40)
     criterion: str = "octahedral"        # validation 3's
     criteria_scene: tuple = (14, 14)
@@ -76,13 +77,14 @@ class Plan:
     restart_every: int = 1               # packing runs: a restart after every cycle, so a
                                          # stopped run resumes (run_one) where it stopped
 
-    def forces(self, nx):
-        """Bar forces F = sigma W t of the programme for a scene nx wide (t = 1 m)."""
+    def forces(self, nx, more=()):
+        """Bar forces F = sigma W t of the programme (and the stresses ``more`` after it)
+        for a scene nx wide (t = 1 m)."""
         width = (nx + 0.5) * SPACING
-        return [s * width for s in self.stresses]
+        return [s * width for s in self.stresses + tuple(more)]
 
 
-QUICK = Plan(single_n=12, stresses=(3e5, 1e6, 2e6, 4e6), scene=(4, 3),
+QUICK = Plan(single_n=12, stresses=(3e5, 1e6, 2e6, 4e6), more_stresses=(), scene=(4, 3),
              criteria_scene=(4, 3), max_cycles=3)
 
 
@@ -113,14 +115,16 @@ def crush_runs(plan: Plan):
                                          str(plan.single_n), "--seed", "11", "--criterion",
                                          "bem", "--stress-step", repr(step)] + weib, 1))
 
-    def packing(nx, nlayer, criterion):
+    def packing(nx, nlayer, criterion, more=()):
         return ([str(INPUT), "--var", "nx", str(nx), "--var", "nlayer", str(nlayer),
                  "--var", "shapes", str(SHAPES), "--criterion", criterion, "--seed",
                  str(plan.seed), "--min-diameter", repr(plan.min_diameter), "--max-cycles",
                  str(plan.max_cycles), "--restart-every", str(plan.restart_every),
-                 "--levels"] + [repr(f) for f in plan.forces(nx)] + weib)
+                 "--levels"] + [repr(f) for f in plan.forces(nx, more)] + weib)
 
-    runs.append(("compression", packing(*plan.scene, plan.criterion), plan.ranks))
+    runs.append(("compression", packing(*plan.scene, plan.criterion,
+                                        plan.more_stresses if plan.ranks == 1 else ()),
+                 plan.ranks))
     if plan.ranks == 1:     # validation 3's statistics on 1 and 2 ranks, at its own size
         runs.append(("compression-2ranks", packing(*plan.scene, plan.criterion), 2))
     for c in CRITERIA:
@@ -161,7 +165,8 @@ def run_one(name, args, ranks, runs_dir: Path, rerun=False, say=print):
     if same and old.get("returncode") == 0:
         say(f"{name}: kept (run at {old['start']}, commit {old['commit'][:7]})")
         return old
-    resume = same and (out / "restart" / "state.json").is_file()
+    more = None if same or old is None else _more_levels(old.get("command"), cmd[cmd.index("-m"):])
+    resume = (same or more is not None) and (out / "restart" / "state.json").is_file()
     out.mkdir(parents=True, exist_ok=True)
     head, changed = commit_of()
     start = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
@@ -175,8 +180,8 @@ def run_one(name, args, ranks, runs_dir: Path, rerun=False, say=print):
             "start": parts[0]["start"] if parts else start, "parts": parts + [part]}
     # written first too: a run stopped from outside keeps its commit and start
     atomic_write_text(record, json.dumps(info, indent=2) + "\n")
-    run = _mpi([sys.executable, "-m", "pybsem.crush", "--resume", str(out), "--quiet"],
-               ranks) if resume else cmd
+    run = _mpi([sys.executable, "-m", "pybsem.crush", "--resume", str(out), "--quiet"]
+               + (["--levels"] + more if more else []), ranks) if resume else cmd
     cpu0 = _children_cpu()
     with open(out / "stderr.txt", "a" if resume else "w") as err:
         rc = subprocess.call(run, stdout=subprocess.DEVNULL, stderr=err, cwd=REPO)
@@ -192,6 +197,25 @@ def run_one(name, args, ranks, runs_dir: Path, rerun=False, say=print):
     state = "done" if rc == 0 else f"FAILED (exit {rc}, see {out / 'stderr.txt'})"
     say(f"{name}: {state} in {part['wall_s']:.0f} s")
     return info
+
+
+def _more_levels(old, new):
+    """The levels of ``new`` (a crush command line) when it is ``old`` with more levels after
+    old's (the programme continued past its end: ``--resume DIR --levels ...``), else None."""
+    if not old or "--levels" not in old or "--levels" not in new:
+        return None
+
+    def split(cmd):
+        i = cmd.index("--levels")
+        j = i + 1
+        while j < len(cmd) and not cmd[j].startswith("--"):
+            j += 1
+        return cmd[:i] + cmd[j:], cmd[i + 1:j]
+
+    (rest0, lv0), (rest1, lv1) = split(list(old)), split(list(new))
+    if rest0 != rest1 or len(lv1) <= len(lv0) or lv1[:len(lv0)] != lv0:
+        return None
+    return lv1
 
 
 def _as_part(rec):
