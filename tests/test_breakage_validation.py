@@ -16,8 +16,8 @@ from pybsem.breakage.weibull import Weibull
 from pybsem.validate import breakage_data
 from pybsem.validate.breakage import main
 from pybsem.validate.breakage_analysis import (bilinear_fit, fractal_dimension,
-                                               mcdowell_slope, survival_statistics,
-                                               yield_stress)
+                                               mcdowell_slope, straight_line,
+                                               survival_statistics, yield_stress)
 from test_breakage_lammps import plugin_adds_shapes  # noqa: F401  (fixture)
 
 
@@ -36,6 +36,34 @@ def test_yield_stress_of_a_two_part_curve():
     rng = np.random.default_rng(3)
     noisy = yield_stress(s, e * np.exp(0.002 * rng.standard_normal(s.size)))
     assert 5e5 < noisy.stress < 1.1e6 and noisy.k2 == pytest.approx(-0.31, abs=0.02)
+
+
+def test_straight_line_measures_how_straight_the_ncl_is():
+    x = np.log(np.geomspace(1e6, 1e7, 5))
+    k, r2, dev = straight_line(x, np.log(0.2) - 0.3 * x)
+    assert k == pytest.approx(-0.3, abs=1e-12) and r2 == pytest.approx(1.0, abs=1e-12)
+    assert dev < 1e-12
+    # one level 1 % off a line of the other four: the free line through all five takes
+    # part of it, the largest residual is 4/5 of it (least squares, the middle point)
+    y = np.log(0.2) - 0.3 * x
+    y[2] += 0.01
+    k, r2, dev = straight_line(x, y)
+    assert k == pytest.approx(-0.3, abs=1e-12) and dev == pytest.approx(0.008, rel=1e-9)
+    with pytest.raises(ValueError, match=">= 3 points"):
+        straight_line(x[:2], y[:2])
+
+
+def test_a_run_as_it_stood_after_its_first_levels():
+    run = breakage_data.PackingRun(
+        "r", np.array([1e5, 2e5, 4e5]), np.array([0.2, 0.19, 0.17]), np.array([10, 12, 15]),
+        np.full(3, 5.0), np.array([0, 2, 5]),
+        [(k, np.full(3, 0.04), np.ones(3)) for k in (1, 2, 3)], 10, 5.0, True,
+        {"cpu_s_per_rank": 60.0, "commit": "abc"}, 5, time_steps=(1e-5, 5e-6), cost=(1, 2, 3))
+    two = run.first(2)
+    assert list(two.stress) == [1e5, 2e5] and list(two.broken) == [0, 2]
+    assert [g[0] for g in two.gradings] == [1, 2] and two.events == 2 and two.lost == 0
+    assert "cpu_s_per_rank" not in two.record and two.record["commit"] == "abc"
+    assert two.time_steps == () and two.cost == () and run.first(3) is run
 
 
 def test_bilinear_fit_bad_input():

@@ -6,6 +6,7 @@ Public API::
 
     bilinear_fit(x, y) -> Bilinear          # two straight parts, continuous at the break
     yield_stress(stress, void_ratio) -> Bilinear   # the fit in (ln sigma, ln e)
+    straight_line(x, y) -> (slope, r2, largest |residual|)   # how straight the NCL is
     fractal_dimension(d, at, weights=None, method="number"|"mass") -> (D_f, r2)
     survival_statistics(stresses, n_tested) -> dict  # m (MLE, regression), sigma_37
 """
@@ -20,7 +21,7 @@ from scipy.optimize import minimize_scalar
 
 from ..breakage.weibull import fit_modulus
 
-__all__ = ["Bilinear", "bilinear_fit", "yield_stress", "fractal_dimension",
+__all__ = ["Bilinear", "bilinear_fit", "yield_stress", "straight_line", "fractal_dimension",
            "survival_statistics", "mcdowell_slope"]
 
 
@@ -92,6 +93,20 @@ def yield_stress(stress, void_ratio) -> Bilinear:
     if np.any(s <= 0) or np.any(e <= 0):
         raise ValueError("yield_stress: stresses and void ratios must be > 0")
     return bilinear_fit(np.log(s), np.log(e))
+
+
+def straight_line(x, y):
+    """Least-squares line y = c + k x through >= 3 points: (k, r^2, max |y - c - k x|).
+    Through the normal compression line's levels (x = ln sigma, y = ln e) it says how
+    straight the line is: the largest residual is a relative deviation of e."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 3 or np.ptp(x) == 0.0:
+        raise ValueError(f"straight_line needs >= 3 points with distinct x, got {x.size}")
+    k, c = np.polyfit(x, y, 1)
+    r = y - (c + k * x)
+    ss = float(((y - y.mean()) ** 2).sum())
+    return float(k), (1.0 - float(r @ r) / ss if ss > 0 else 1.0), float(np.max(np.abs(r)))
 
 
 def mcdowell_slope(fractal_dim: float, m: float) -> float:

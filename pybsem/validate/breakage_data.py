@@ -15,7 +15,7 @@ import csv
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,20 @@ class PackingRun:
     def lost(self) -> int:
         """Particles missing at the last level: initial + one per split so far - present."""
         return int(self.initial_particles + self.broken[-1] - self.particles[-1])
+
+    def first(self, n: int) -> "PackingRun":
+        """The run as it stood after its first ``n`` levels (to compare it with a run of a
+        shorter programme); its times (CPU, time steps, DEM cost) are not known per level
+        and are left out."""
+        n = min(n, len(self.stress))
+        if n == len(self.stress):
+            return self
+        return replace(self, stress=self.stress[:n], void_ratio=self.void_ratio[:n],
+                       particles=self.particles[:n], mass=self.mass[:n],
+                       broken=self.broken[:n], gradings=[g for g in self.gradings if g[0] <= n],
+                       complete=self.complete or n < len(self.stress),
+                       events=int(self.broken[n - 1]), time_steps=(), cost=(),
+                       record={k: v for k, v in self.record.items() if k != "cpu_s_per_rank"})
 
     def yield_fit(self):
         return yield_stress(self.stress, self.void_ratio)

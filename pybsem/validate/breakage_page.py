@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 __all__ = ["page_text"]
@@ -113,11 +114,14 @@ TABLE = ("| run | grains | levels | yield stress | NCL slope d ln e / d ln sigma
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
-def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
+def _compression(plan, packs, records, commit, when, fit_range, mcdowell, numbers):
     nx, nl = plan.scene
     big = packs.get("compression")
     small = packs.get(f"criteria-{plan.criterion}")
     stresses = ", ".join(f"{s / 1e6:g}" for s in plan.stresses)
+    if plan.ranks == 1 and plan.more_stresses:
+        stresses += (", then " + ", ".join(f"{s / 1e6:g}" for s in plan.more_stresses)
+                     + f" (the 2-rank run below: the first {len(plan.stresses)} levels)")
     scene = (f"`inputs/compression1d.in`, {nx} x {nl} = {nx * nl} grains (a random mix of the "
              "octagon, decagon and dodecagon of inputs/shapes.txt, all of area-equivalent "
              "diameter 0.04 m, random orientations on hex sites) between two walls and a floor "
@@ -163,7 +167,7 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
             f" McDowell's argument in 2D (the smallest grains carry the load, their strength "
             f"~ d^(-2/m), a fractal grading leaves e ~ d_min^(2 - D_f)) predicts a slope "
             f"-(2 - D_f) m / 2 = {mcdowell(v['df_mass'], plan.m):.3f} for the measured D_f.")
-    big2 = _two_ranks_big(plan, big, packs.get("compression-2ranks"), commit, when)
+    big2 = _two_ranks_big(plan, big, packs.get("compression-2ranks"), commit, when, numbers)
     two = packs.get(f"criteria-{plan.criterion}-2ranks")
     ranks = ("\nOn 2 ranks: no run in the runs directory (`criteria-" + plan.criterion
              + "-2ranks`, the statistics on 1 and 2 ranks, needs both shared cores at once; an "
@@ -191,12 +195,15 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
 {_pack_row(run.name, v, run)}
 
 ({commit(run.record)}; {when(run.record)}.)
+
+{_level_table(run, v)}
 {big2}
 - **Yield stress** {_mpa(v.get('yield_stress'))}: where the two straight parts of ln e
   against ln sigma meet (least-squares fit of two lines continuous at the break, every
   break point tried: `breakage_analysis.yield_stress`). Slope before it
   {_f(v.get('slope_before'), '.3f')}, after it (the normal compression line, {v.get('after', 0)} levels)
   **{_f(v.get('ncl_slope'), '.3f')}**.{pred}
+- **Straightness of the NCL**: {_straightness(v)}
 - **Fractal dimension** of the last grading, fitted over D = {fit_range[0]:g} to {fit_range[1]:g} m
   (from the comminution limit, below which nothing breaks, to just under the grains'
   size): {_f(v.get('df_number'), '.2f')} from the count N(d >= D) ~ D^(-D_f),
@@ -220,11 +227,48 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell):
 """
 
 
-def _two_ranks_big(plan, big, two, commit, when):
-    """The 1-vs-2-rank table of the full-size compression ('' without both runs)."""
+def _level_table(run, v):
+    """Level by level: e, the local slope d ln e / d ln sigma, particles, and the fractal
+    dimension of the grading (number, mass; r2) over the fit range."""
+    rows = []
+    for k in range(len(run.stress)):
+        local = ("" if k == 0 else
+                 f"{math.log(run.void_ratio[k] / run.void_ratio[k - 1]) / math.log(run.stress[k] / run.stress[k - 1]):.3f}")
+        fr = v.get("fractal_per_level", {}).get(k + 1)
+        df = ("- | -" if fr is None else
+              f"{fr[0]:.2f} ({fr[1]:.2f}) | {fr[2]:.2f} ({fr[3]:.2f})")
+        rows.append(f"| {k + 1} | {run.stress[k] / 1e6:.3g} | {run.void_ratio[k]:.4f} | {local} | "
+                    f"{int(run.particles[k])} | {int(run.broken[k])} | {df} |")
+    return ("| level | bar stress (MPa) | e | d ln e / d ln sigma from the level before | "
+            "particles | broken so far | D_f, number (r2) | D_f, mass (r2) |\n"
+            "|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+            "(D_f of each level's grading over the fit range below; '-': no particle in a part "
+            "of the range yet.)\n")
+
+
+def _straightness(v):
+    if "ncl_line_slope" not in v:
+        return (f"not shown: it needs 3 levels at or above the yield stress, the run has "
+                f"{v.get('after', 0)}.")
+    return (f"one free straight line through the {v['after']} levels at and above the yield "
+            f"stress has the slope {v['ncl_line_slope']:.3f}, r2 {v['ncl_line_r2']:.4f}; e "
+            f"departs from it by at most {100 * v['ncl_line_dev']:.2f} % (the largest |ln e - "
+            "line|). The local slopes are in the table above.")
+
+
+def _two_ranks_big(plan, big, two, commit, when, numbers):
+    """The 1-vs-2-rank table of the full-size compression ('' without both runs); a 1-rank
+    run of a longer programme is compared over the 2-rank run's levels."""
     if big is None or two is None:
         return ""
     (r1, v1), (r2, v2) = big, two
+    common = ""
+    if len(r1.stress) > len(r2.stress) and v2["complete"]:
+        r1 = r1.first(len(r2.stress))
+        v1 = numbers(r1)
+        common = (f" The 1-rank run went on to {len(big[0].stress)} levels; it is compared "
+                  f"here as it stood after the 2-rank run's {len(r2.stress)} (its times are "
+                  "not known per level: n/a).")
 
     def rel(key):
         a, b = v1.get(key), v2.get(key)
@@ -258,7 +302,7 @@ D_f (number) {_f(v2.get('df_number'), '.2f')} against {_f(v1.get('df_number'), '
 particles lost. The forces are summed in another order on 2 ranks and a DEM is chaotic:
 the difference in the last bits grows, the two runs break other grains at other cycles
 from the first levels on, and they are compared by these statistics, not event by
-event.{stopped}
+event.{stopped}{common}
 
 | level | bar stress (MPa) | e, 1 rank | e, 2 ranks | e: 2 / 1 - 1 | particles, 1 rank | particles, 2 ranks |
 |---|---|---|---|---|---|---|
@@ -299,13 +343,13 @@ patches, sigma_1 over the core, breakage.md 2). The run lines:
 
 
 def page_text(plan, quick, single, stats, slope, packs, records, notes, commit, when,
-              fit_range, mcdowell):
+              fit_range, mcdowell, numbers):
     lines, record = single
     text = _head(plan, quick)
     text += _single(plan, lines, f"{commit(record)}, {record['start'][:16]} UTC"
                     if record else "not run")
     text += _weibull(plan, stats, slope, commit)
-    text += _compression(plan, packs, records, commit, when, fit_range, mcdowell)
+    text += _compression(plan, packs, records, commit, when, fit_range, mcdowell, numbers)
     text += _criteria(plan, packs, commit, when)
     text += _limits(plan, packs)
     if notes:

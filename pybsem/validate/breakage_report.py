@@ -19,7 +19,7 @@ import numpy as np
 
 from .._files import atomic_output, atomic_write_text
 from . import breakage_data as data
-from .breakage_analysis import mcdowell_slope
+from .breakage_analysis import mcdowell_slope, straight_line
 
 __all__ = ["write_report"]
 
@@ -210,6 +210,10 @@ def _packing_numbers(run, plan):
     try:
         y = run.yield_fit()
         out.update(yield_stress=y.stress, slope_before=y.k1, ncl_slope=y.k2, after=y.n_after)
+        above = run.stress >= y.stress
+        if above.sum() >= 3:      # how straight the NCL is: one free line through its levels
+            k, r2, dev = straight_line(np.log(run.stress[above]), np.log(run.void_ratio[above]))
+            out.update(ncl_line_slope=k, ncl_line_r2=r2, ncl_line_dev=dev)
     except ValueError as exc:
         out["yield_error"] = str(exc)
     try:
@@ -217,6 +221,13 @@ def _packing_numbers(run, plan):
         out.update(df_number=dn, r2_number=rn, df_mass=dm, r2_mass=rm)
     except ValueError as exc:
         out["fractal_error"] = str(exc)
+    per_level = {}
+    for i, (k, _, _) in enumerate(run.gradings):
+        try:
+            per_level[k] = run.fractal(*_fit_range(plan), level=i)
+        except ValueError:
+            per_level[k] = None           # no fragment in the range yet
+    out["fractal_per_level"] = per_level
     return out
 
 
@@ -340,7 +351,7 @@ def write_report(plan, runs, runs_dir, out, quick=False) -> Path:
            v.get("df_mass", ""), v["mass_change"], v["lost"], _commit(r.record)]
           for n, (r, v) in packs.items()])
     text = page_text(plan, quick, single, stats, slope, packs, records, notes, _commit, _when,
-                     _fit_range(plan), mcdowell_slope)
+                     _fit_range(plan), mcdowell_slope, lambda run: _packing_numbers(run, plan))
     if keep:
         new = _sections(text)
         for k in keep:
