@@ -11,6 +11,7 @@
 #include "force.h"
 #include "modify.h"
 #include "neighbor.h"
+#include "output.h"
 #include "update.h"
 #include "utils.h"
 
@@ -102,7 +103,7 @@ int FixBsemNVE2D::setmask()
   mask |= INITIAL_INTEGRATE;
   mask |= PRE_FORCE;
   mask |= FINAL_INTEGRATE;
-  return mask;
+  return mask;    // post_run() is called for every fix without a mask bit
 }
 
 /* Ghost orientations: advanced as their owners advanced them in initial_integrate(), with
@@ -128,12 +129,47 @@ void FixBsemNVE2D::init()
     error->all(FLERR, "Fix bsem/nve2d requires exactly one fix bsem/shape, found {}", fixes.size());
   fshape = dynamic_cast<FixBsemShape *>(fixes[0]);
   if (!fshape) error->all(FLERR, "Fix bsem/nve2d: fix bsem/shape is not the pybsem one");
+  complete_kick();    // none is pending after a run (post_run); kept for safety
   reset_dt();
 }
 
 void FixBsemNVE2D::setup(int)
 {
   warned = false;    // the displacement warning is given once per run
+  // the fixes that may read v or omega between this fix's final_integrate() and the next
+  // initial_integrate() (a fix deleted or added between runs changes the list)
+  readers.clear();
+  for (int k = 0; k < modify->nfix; k++)
+    if (modify->fix[k] != this && (modify->fmask[k] & END_OF_STEP))
+      readers.push_back(modify->fix[k]);
+}
+
+void FixBsemNVE2D::post_run()
+{
+  complete_kick();
+}
+
+/* Whether the second half-kick of this step may wait for the next initial_integrate():
+   nothing reads v or omega before it (no output, no end_of_step fix due at this step) and
+   this is not the run's last step (a run stopped early, e.g. by a timeout, completes the
+   kick in post_run()). */
+bool FixBsemNVE2D::may_defer() const
+{
+  const bigint step = update->ntimestep;
+  if (step >= update->laststep || step == output->next) return false;
+  for (const Fix *fx : readers)
+    if (fx->nevery > 0 && step % fx->nevery == 0) return false;
+  return true;
+}
+
+void FixBsemNVE2D::complete_kick()
+{
+  if (!pending) return;
+  pending = false;
+  if (alpha != 0.0 || gamma != 0.0)
+    second_half<true>();
+  else
+    second_half<false>();
 }
 
 void FixBsemNVE2D::reset_dt()
@@ -145,13 +181,27 @@ void FixBsemNVE2D::reset_dt()
 /* v += dt/2 D(F, v)/m, omega += dt/2 D(tau, omega)/I, s += dt v, theta += dt omega */
 void FixBsemNVE2D::initial_integrate(int)
 {
-  if (alpha != 0.0 || gamma != 0.0)
-    first_half<true>();
-  else
-    first_half<false>();
+  const bool carry = pending;
+  pending = false;
+  const bool damp = alpha != 0.0 || gamma != 0.0;
+  if (carry) {
+    if (damp)
+      first_half<true, true>();
+    else
+      first_half<false, true>();
+  } else {
+    if (damp)
+      first_half<true, false>();
+    else
+      first_half<false, false>();
+  }
 }
 
-template <bool DAMPED> void FixBsemNVE2D::first_half()
+/* CARRY: the last step's second half-kick was deferred (may_defer()); it is applied here,
+   atom by atom right before the first half-kick, with the same operands (f and torque are
+   those of the last evaluation until the forces are cleared after this pass) and so with
+   the same result as in a pass of its own, one pass over the per-atom arrays fewer. */
+template <bool DAMPED, bool CARRY> void FixBsemNVE2D::first_half()
 {
   double **x = atom->x, **v = atom->v, **f = atom->f;
   double **omega = atom->omega, **torque = atom->torque;
@@ -166,8 +216,9 @@ template <bool DAMPED> void FixBsemNVE2D::first_half()
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     // I = fshape->inertia(i): rmass times the shape's inertia per mass
-    half_kick<DAMPED>(rmass[i], rmass[i] * fshape->shape(sh[i]).inertia_per_mass, v[i], omega[i],
-                      f[i], torque[i][2]);
+    const double I = rmass[i] * fshape->shape(sh[i]).inertia_per_mass;
+    if (CARRY) half_kick<DAMPED>(rmass[i], I, v[i], omega[i], f[i], torque[i][2]);
+    half_kick<DAMPED>(rmass[i], I, v[i], omega[i], f[i], torque[i][2]);
     x[i][0] += dtv * v[i][0];
     x[i][1] += dtv * v[i][1];
     theta[i] += dtv * omega[i][2];
@@ -258,10 +309,8 @@ void FixBsemNVE2D::final_integrate()
 {
   // the displacement check started after this step's drift
   if (disp_req != MPI_REQUEST_NULL) finish_displacement_check();
-  if (alpha != 0.0 || gamma != 0.0)
-    second_half<true>();
-  else
-    second_half<false>();
+  pending = true;
+  if (!may_defer()) complete_kick();
 }
 
 template <bool DAMPED> void FixBsemNVE2D::second_half()

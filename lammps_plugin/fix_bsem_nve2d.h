@@ -10,7 +10,11 @@
    an error if 2 s_max > w_min / 2. On several ranks the reduction (MPI_Iallreduce of a
    (double, int) pair) is started after the drift and completed at the start of
    final_integrate(), so that it overlaps the force computation instead of adding a
-   synchronisation; the check, and its message, are those of the same step. */
+   synchronisation; the check, and its message, are those of the same step.
+   The second half-kick of a step waits for the next initial_integrate() when nothing reads
+   v or omega in between (no output, no end_of_step fix due, not the run's last step), and
+   is applied there atom by atom before the first half-kick: the same arithmetic, one pass
+   over the per-atom arrays per step fewer. */
 #ifdef FIX_CLASS
 // clang-format off
 FixStyle(bsem/nve2d,FixBsemNVE2D);
@@ -20,6 +24,8 @@ FixStyle(bsem/nve2d,FixBsemNVE2D);
 #define BSEM_FIX_BSEM_NVE2D_H
 
 #include "fix.h"
+
+#include <vector>
 
 namespace LAMMPS_NS {
 
@@ -34,6 +40,7 @@ class FixBsemNVE2D : public Fix {
   void pre_force(int) override;    // the ghosts' theta, as their owners advanced it
   void final_integrate() override;
   void setup(int) override;
+  void post_run() override;    // a deferred half-kick is applied
   void reset_dt() override;
   double damp_local() const { return alpha; }
   double damp_viscous() const { return gamma; }
@@ -52,12 +59,17 @@ class FixBsemNVE2D : public Fix {
   } disp_in, disp_out;
   double disp_info[4];
   MPI_Request disp_req;
+  // the second half-kick of the last step is still to be applied to v and omega
+  bool pending = false;
+  std::vector<Fix *> readers;    // the other end_of_step fixes (setup())
+  bool may_defer() const;
+  void complete_kick();
   void start_displacement_check(double smax_local, int imax);
   void finish_displacement_check();
   // DAMPED = false: alpha = gamma = 0, D(f, v) = f (the same arithmetic, no tests per atom)
   template <bool DAMPED>
   void half_kick(double m, double I, double *vi, double *omegai, const double *fi, double tau) const;
-  template <bool DAMPED> void first_half();
+  template <bool DAMPED, bool CARRY> void first_half();
   template <bool DAMPED> void second_half();
 };
 

@@ -493,6 +493,40 @@ def test_elastic_energy_and_conservation_in_a_collision(plugin, tmp_path):
     lmp.close()
 
 
+def test_nve2d_deferred_second_kick_is_exact(plugin, tmp_path):
+    # The second half-kick waits for the next step's pass when nothing reads v in between.
+    # Oracle: the same run with an output at every step (thermo 1 and an end_of_step fix
+    # every step: never deferred). Without outputs (thermo 0) the final state, and what an
+    # end_of_step fix due every 7 steps reads (the kinetic energy), must be bitwise the same.
+    rng = np.random.default_rng(3)
+    n, sp = 16, 0.0405
+    pos = np.array([[(k % 4) * sp, (k // 4) * sp] for k in range(n)]) + rng.uniform(-1e-3, 1e-3, (n, 2))
+    atoms = [dict(x=pos[k, 0], y=pos[k, 1], shape=1 + k % 2, theta=rng.uniform(0, 6.3),
+                  vx=-2.0 * (pos[k, 0] - 0.06), vy=-2.0 * (pos[k, 1] - 0.06), w=rng.normal(0, 2))
+             for k in range(n)]
+    states, ke = {}, {}
+    for name, every in (("each", 1), ("deferred", 7)):
+        lmp = build(plugin, tmp_path, atoms, pair=f"kn {KN} kt {KT} mu {MU} damp_normal 0.2",
+                    dt=2e-6, integrate="damp_local 0.3")
+        lmp.command("neighbor 0.005 bin")
+        lmp.command("compute k all ke")
+        rec = tmp_path / f"ke_{name}.txt"
+        lmp.command(f"fix rec all ave/time {every} 1 {every} c_k file {rec} format ' %.17g'")
+        lmp.command(f"thermo {1 if every == 1 else 0}")
+        lmp.command("run 300")
+        lmp.command("run 50 pre no post no")
+        states[name] = [per_atom(lmp, q).copy() for q in ("x", "v", "omega", "d_theta", "f", "torque")]
+        rows = [ln.split() for ln in rec.read_text().splitlines() if not ln.startswith("#")]
+        ke[name] = {int(r[0]): r[1] for r in rows}
+        lmp.close()
+    for a, b in zip(states["each"], states["deferred"]):
+        assert np.array_equal(a, b)
+    assert np.any(states["each"][1] != 0.0)
+    due = sorted(ke["deferred"])
+    assert len(due) == 51 and due[:2] == [0, 7]    # the setup, then every 7 steps
+    assert all(ke["deferred"][s] == ke["each"][s] for s in due)
+
+
 # ------------------------------------------------------------------------------------------
 # error cases
 # ------------------------------------------------------------------------------------------
