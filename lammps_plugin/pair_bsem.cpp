@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 using namespace LAMMPS_NS;
@@ -285,10 +286,14 @@ void PairBsem::build_vertex_cache()
     }
     nslot = 0;
   }
-  // slots: a power of two >= the atoms, at most MAX_SLOTS (then shared, i mod nslot)
-  constexpr int MAX_SLOTS = 2048;
-  int want = 1;
-  while (want < nall && want < MAX_SLOTS) want *= 2;
+  // slots: a power of two > the span of the cores' use (core_span(): then no core of a
+  // local atom is evicted before its last pair) and >= MIN_SLOTS, but no more than needed
+  // for all atoms and at most MAX_SLOTS (then shared, i mod nslot); a smaller cache stays
+  // in the nearer caches (N = 25 600: 512 slots instead of 2048)
+  constexpr int MIN_SLOTS = 64, MAX_SLOTS = 2048;
+  if (neighbor->ago == 0 || span < 0) span = core_span();
+  int want = MIN_SLOTS;
+  while (want <= span && want < nall && want < MAX_SLOTS) want *= 2;
   if (want != nslot || cblock.size() != (size_t) want * blocksize + 2) {
     nslot = want;
     cblock.assign((size_t) nslot * blocksize + 2, 0.0);
@@ -298,6 +303,31 @@ void PairBsem::build_vertex_cache()
   }
   // a new evaluation: no slot holds a core of it yet
   generation++;
+}
+
+/* The largest distance in storage order between the atoms of a pair of the list (local
+   partners j > i in LAMMPS' half newton-off lists: atom j's core is in use from row i to
+   its own row j), and between the first and the last row that list a ghost. */
+int PairBsem::core_span() const
+{
+  const int nlocal = atom->nlocal, nghost = atom->nghost;
+  std::vector<int> gfirst(nghost, -1);    // the first row that lists a ghost
+  int d = 0;
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      if (j < nlocal) {
+        d = std::max(d, std::abs(j - i));
+      } else if (j - nlocal < nghost) {
+        int &a = gfirst[j - nlocal];
+        if (a < 0) a = i;
+        d = std::max(d, std::abs(i - a));
+      }
+    }
+  }
+  return d;
 }
 
 /* Core of atom i: a disk's is its centre; a polygon's is rotated (the formula of

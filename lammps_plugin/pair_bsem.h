@@ -73,13 +73,17 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
 
   // global cores of the polygons for the current evaluation, in a direct-mapped cache of
   // `nslot` blocks (atom i in slot i mod nslot, tagged with the evaluation and i): with
-  // spatially sorted atoms a core is rotated once per evaluation and stays in the L2
-  // cache between its pairs, instead of a block per atom streamed through memory. A block
+  // spatially sorted atoms a core is rotated once per evaluation and stays in the nearest
+  // caches between its pairs, instead of a block per atom streamed through memory; nslot
+  // is the smallest power of two above the span of the cores' use (build_vertex_cache()). A block
   // holds x[m], y[m], ex[m], ey[m] (m = nvertex rounded up to even; contact_geometry.h's
   // Core); `scratch` serves a pair whose two atoms share a slot
   std::vector<double> cblock, scratch;
   std::vector<unsigned long long> ckey;
   int nslot = 0, blocksize = 0;
+  int span = -1;    // core_span() at the last list build
+  // the largest distance in storage order over which a core is in use (list pairs)
+  int core_span() const;
   unsigned long long generation = 0;
   std::vector<std::vector<double>> shape_den;    // per shape: |edge|^2, local frame, m entries
   std::vector<double> shape_rc;                  // per shape: core circumradius
