@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 
@@ -294,9 +295,14 @@ void PairBsem::build_vertex_cache()
   if (neighbor->ago == 0 || span < 0) span = core_span();
   int want = MIN_SLOTS;
   while (want <= span && want < nall && want < MAX_SLOTS) want *= 2;
-  if (want != nslot || cblock.size() != (size_t) want * blocksize + 2) {
+  // the blocks start on a cache line (CBLOCK_PAD doubles of room for it): an octagon's four
+  // arrays of 64 bytes are then four lines instead of five
+  constexpr int CBLOCK_PAD = 8;
+  if (want != nslot || cblock.size() != (size_t) want * blocksize + 2 + CBLOCK_PAD) {
     nslot = want;
-    cblock.assign((size_t) nslot * blocksize + 2, 0.0);
+    cblock.assign((size_t) nslot * blocksize + 2 + CBLOCK_PAD, 0.0);
+    const auto addr = reinterpret_cast<std::uintptr_t>(cblock.data());
+    cbase = cblock.data() + ((64 - addr % 64) % 64) / sizeof(double);
     scratch.assign((size_t) blocksize + 2, 0.0);
     ckey.assign(nslot, 0);
     generation = 0;
@@ -355,7 +361,7 @@ inline bsem::Core PairBsem::core_of(int i, const BsemShape &s, int shape_index, 
     fill = true;
     slot = -1;
   } else {
-    gx = &cblock[(size_t) slot * blocksize];
+    gx = cbase + (size_t) slot * blocksize;
     fill = ckey[slot] != key;
     ckey[slot] = key;
   }

@@ -79,6 +79,7 @@ class PairBsem : public Pair, public ContactRecordSource, public HistoryStore {
   // holds x[m], y[m], ex[m], ey[m] (m = nvertex rounded up to even; contact_geometry.h's
   // Core); `scratch` serves a pair whose two atoms share a slot
   std::vector<double> cblock, scratch;
+  double *cbase = nullptr;    // the first block in cblock, on a 64-byte boundary
   std::vector<unsigned long long> ckey;
   int nslot = 0, blocksize = 0;
   int span = -1;    // core_span() at the last list build
