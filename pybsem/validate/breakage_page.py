@@ -214,9 +214,8 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell, number
   dimension insensitive to the initial porosity, grading and crushing criterion. The
   range fitted here is less than half a decade (the comminution limit is 0.375 grain
   diameters to keep the time step, which follows the smallest fragment, affordable), so
-  D_f is that of the first generations of fragments, not of an ultimate grading; while
-  only a few grains have broken the grading is no power law over the range at all (a mass
-  D_f outside 0-2, a low r2 of the count), and D_f says nothing.
+  D_f is that of the first generations of fragments, not of an ultimate grading.
+  {_fractal_trend(v)}
 - **Mass** over the run: largest |m - m0|/m0 over the levels {v['mass_change']:.1e}
   (target 1e-12): {_verdict(v['mass_change'] <= 1e-12)}. **Particles lost**: {v['lost']}
   (present at the end = grains + one per split).
@@ -232,8 +231,7 @@ def _level_table(run, v):
     dimension of the grading (number, mass; r2) over the fit range."""
     rows = []
     for k in range(len(run.stress)):
-        local = ("" if k == 0 else
-                 f"{math.log(run.void_ratio[k] / run.void_ratio[k - 1]) / math.log(run.stress[k] / run.stress[k - 1]):.3f}")
+        local = "" if k == 0 else f"{v['local_slopes'][k - 1]:.3f}"
         fr = v.get("fractal_per_level", {}).get(k + 1)
         df = ("- | -" if fr is None else
               f"{fr[0]:.2f} ({fr[1]:.2f}) | {fr[2]:.2f} ({fr[3]:.2f})")
@@ -247,13 +245,43 @@ def _level_table(run, v):
 
 
 def _straightness(v):
+    k = v.get("local_slopes", [])
+    grow = [b / a for a, b in zip(k[:-1], k[1:]) if a < 0 and b < 0]
+    trend = ""
+    if len(grow) >= 2 and min(grow[-2:]) > 1.2:
+        trend = (f" The local slope d ln e / d ln sigma (table above) still grows at the last "
+                 f"levels, x{grow[-2]:.2f} and x{grow[-1]:.2f} per level, to "
+                 f"{k[-1]:.3f}: the compression line is still steepening at the last level, "
+                 "not yet straight, so validation 3's straight NCL is **not shown**.")
     if "ncl_line_slope" not in v:
-        return (f"not shown: it needs 3 levels at or above the yield stress, the run has "
-                f"{v.get('after', 0)}.")
+        return (f"a free line needs 3 levels at or above the yield stress, the run has "
+                f"{v.get('after', 0)}.{trend}")
     return (f"one free straight line through the {v['after']} levels at and above the yield "
             f"stress has the slope {v['ncl_line_slope']:.3f}, r2 {v['ncl_line_r2']:.4f}; e "
             f"departs from it by at most {100 * v['ncl_line_dev']:.2f} % (the largest |ln e - "
-            "line|). The local slopes are in the table above.")
+            f"line|).{trend}")
+
+
+def _fractal_trend(v):
+    """The mass D_f level by level, and whether the two fits agree (a power law would give
+    one D_f for both)."""
+    per = [(k, f) for k, f in sorted(v.get("fractal_per_level", {}).items()) if f is not None]
+    if not per:
+        return "No level has fragments across the range fitted yet."
+    path = ", ".join(f"{f[2]:.2f}" for _, f in per)
+    last = per[-1][1]
+    agree = abs(last[0] - last[2]) <= 0.1 * max(abs(last[2]), 1.0) and min(last[1], last[3]) > 0.98
+    closer = abs(last[2] - 1.55) < abs(per[0][1][2] - 1.55)
+    return (f"Level by level (levels {per[0][0]}-{per[-1][0]}) the mass D_f went {path}"
+            + (", towards the experiments' ~1.5-1.6 as more grains broke. " if closer and
+               len(per) > 1 else ". ")
+            + ("At the last level the count and mass fits agree and both lines are straight "
+               f"(r2 {last[1]:.3f}, {last[3]:.3f}): a power law over the range."
+               if agree else
+               f"At the last level the count gives {last[0]:.2f} and the mass {last[2]:.2f}, "
+               f"with r2 {last[1]:.2f} and {last[3]:.2f}: a power law would give one D_f for "
+               "both with straight lines, so the grading is **not yet fractal** over the "
+               "range fitted."))
 
 
 def _two_ranks_big(plan, big, two, commit, when, numbers):

@@ -221,6 +221,9 @@ def _packing_numbers(run, plan):
         out.update(df_number=dn, r2_number=rn, df_mass=dm, r2_mass=rm)
     except ValueError as exc:
         out["fractal_error"] = str(exc)
+    out["local_slopes"] = [float(np.log(run.void_ratio[k] / run.void_ratio[k - 1])
+                                 / np.log(run.stress[k] / run.stress[k - 1]))
+                           for k in range(1, len(run.stress))]
     per_level = {}
     for i, (k, _, _) in enumerate(run.gradings):
         try:
