@@ -161,9 +161,12 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell, number
                        f"(section 4): yield {_mpa(sv['yield_stress'])}, NCL slope "
                        f"{_f(sv.get('ncl_slope'), '.3f')}, D_f {_f(sv.get('df_number'), '.2f')} "
                        f"(number) and {_f(sv.get('df_mass'), '.2f')} (mass).\n")
+    power_law = 0.0 < v.get("df_mass", -1.0) < 2.0 and v.get("r2_mass", 0.0) >= 0.98
     pred = (" (McDowell's 2D slope -(2 - D_f) m / 2 needs a power-law grading: not "
-            "applicable here, the mass D_f is outside 0-2.)"
-            if not 0.0 < v.get("df_mass", -1.0) < 2.0 else
+            "applicable here, " + ("the mass D_f is outside 0-2.)"
+                                   if not 0.0 < v.get("df_mass", -1.0) < 2.0 else
+                                   f"the mass fit's r2 is {v.get('r2_mass', 0.0):.2f}.)")
+            if not power_law else
             f" McDowell's argument in 2D (the smallest grains carry the load, their strength "
             f"~ d^(-2/m), a fractal grading leaves e ~ d_min^(2 - D_f)) predicts a slope "
             f"-(2 - D_f) m / 2 = {mcdowell(v['df_mass'], plan.m):.3f} for the measured D_f.")
@@ -214,7 +217,7 @@ def _compression(plan, packs, records, commit, when, fit_range, mcdowell, number
   dimension insensitive to the initial porosity, grading and crushing criterion. The
   range fitted here is less than half a decade (the comminution limit is 0.375 grain
   diameters to keep the time step, which follows the smallest fragment, affordable), so
-  D_f is that of the first generations of fragments, not of an ultimate grading.
+  D_f is that of the first generations of fragments, not of an ultimate grading.{_halves(plan)}
   {_fractal_trend(v)}
 - **Mass** over the run: largest |m - m0|/m0 over the levels {v['mass_change']:.1e}
   (target 1e-12): {_verdict(v['mass_change'] <= 1e-12)}. **Particles lost**: {v['lost']}
@@ -260,6 +263,17 @@ def _straightness(v):
             f"stress has the slope {v['ncl_line_slope']:.3f}, r2 {v['ncl_line_r2']:.4f}; e "
             f"departs from it by at most {100 * v['ncl_line_dev']:.2f} % (the largest |ln e - "
             f"line|).{trend}")
+
+
+def _halves(plan):
+    if plan.criterion == "bem":
+        return ""
+    g = [0.04 / 2 ** (k / 2) for k in (1, 2, 3)]
+    return (f" The `{plan.criterion}` crack passes through the centroid: it halves the "
+            "centrally symmetric grains, and leaves each fragment at least 4/9 of its parent "
+            "(Winternitz), so the sizes come in generations near d0 / sqrt(2)^k ("
+            + ", ".join(f"{d:.3f}" for d in g) + " m: the steps of the grading figure), a "
+            "staircase rather than a continuous distribution.")
 
 
 def _fractal_trend(v):
@@ -343,14 +357,13 @@ def _criteria(plan, packs, commit, when):
             if n.startswith("criteria-") and not n.endswith("ranks")]
     if not rows:
         return "\n## 4. Criteria compared\n\nNot run.\n"
-    first = next(r for n, (r, v) in packs.items() if n.startswith("criteria-"))
     nx, nl = plan.criteria_scene
     return f"""
 ## 4. Criteria compared
 
 The scene of section 3 at {nx} x {nl} = {nx * nl} grains (smaller, to fit the compute budget of
 2 cores shared with other work), the same strengths (the same seed draws the same strength for each grain),
-programme and limits, one run per criterion ({commit(first.record)}). The criteria are
+programme and limits, one run per criterion (the commits in the run lines below). The criteria are
 scaled to give the Brazilian stress for a diametrically loaded disk (breakage.md 2), so a
 strength means the same in each; they differ in how they rank other load cases, and in the
 crack: `bem` through the critical point of the BEM stress field, normal to sigma_1 there;

@@ -66,9 +66,17 @@ def _save(fig, path):
 
 
 def _commit(rec):
+    """The commit of a run; of each part, when a resumed run's parts ran different ones."""
     if not rec:
         return "unknown"
-    c = "commit " + rec.get("commit", "unknown")[:7]
+    parts = rec.get("parts") or []
+    if len({(p.get("commit"), tuple(p.get("changed") or ())) for p in parts}) > 1:
+        return "; ".join(f"part {i} {_one_commit(p)}" for i, p in enumerate(parts, 1))
+    return _one_commit(rec)
+
+
+def _one_commit(rec):
+    c = "commit " + (rec.get("commit") or "unknown")[:7]
     if rec.get("changed"):
         return c + " with uncommitted changes to " + ", ".join(rec["changed"])
     return c + (" with uncommitted changes in the checkout" if rec.get("dirty") else "")
