@@ -397,31 +397,10 @@ def _write_packing(a, out, say, log, final=True):
             say(f"wrote {out / 'packing_sigma1.png'}")
 
 
-def _extend_levels(p, doc, levels):
-    """--resume DIR --levels F1 .. Fk: continue the programme past its end with more levels;
-    F1 .. Fn must be the run's own n levels (n < k). The state's levels and command line
-    become the longer programme."""
-    run = [float(f) for f in doc["levels"]]
-    if len(levels) <= len(run) or list(levels[:len(run)]) != run:
-        p.error(f"--resume with --levels: the levels must begin with the run's own "
-                f"{len(run)} ({' '.join(repr(f) for f in run)}) and add at least one")
-    if any(not (f > 0) for f in levels[len(run):]):
-        p.error(f"--levels: bar force levels must be > 0 N, got {levels[len(run):]}")
-    argv = list(doc["argv"])
-    if "--levels" in argv:
-        i = argv.index("--levels")
-        j = i + 1
-        while j < len(argv) and not argv[j].startswith("--"):
-            j += 1
-        del argv[i:j]
-    doc["argv"] = argv + ["--levels"] + [repr(f) for f in levels]
-    doc["levels"] = list(levels)
-
-
 def _resume_args(p, a, argv):
     """The options of the run to resume (its state file's command line), with the few that
     --resume may change."""
-    from .checkpoint import CheckpointError, load_state
+    from .checkpoint import CheckpointError, extend_levels, load_state
 
     given = [k for k, v in vars(a).items() if k not in RESUME_OPTIONS + ("levels",)
              and v != p.get_default(k)]
@@ -431,10 +410,10 @@ def _resume_args(p, a, argv):
                 f"given besides (got {', '.join('--' + k.replace('_', '-') for k in given)})")
     try:
         doc = load_state(a.resume)
+        if a.levels is not None:
+            extend_levels(doc, a.levels)
     except CheckpointError as exc:
         p.error(str(exc))
-    if a.levels is not None:
-        _extend_levels(p, doc, a.levels)
     if doc.get("cwd") != os.getcwd():
         p.error(f"--resume {a.resume}: start it from {doc.get('cwd')} (the directory the run "
                 "was started in: the input's paths are relative to it)")

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from .._files import atomic_write_text
 
-__all__ = ["STATE_VERSION", "state_path", "save_state", "load_state", "CheckpointError"]
+__all__ = ["STATE_VERSION", "state_path", "save_state", "load_state", "CheckpointError",
+           "split_levels", "extend_levels"]
 
 STATE_VERSION = 1
 
@@ -60,3 +61,33 @@ def load_state(out) -> dict:
         raise CheckpointError(f"{path}: its restart file {restart} does not exist")
     doc["restart_path"] = str(restart)
     return doc
+
+
+def split_levels(argv):
+    """(the command line without its ``--levels F1 .. Fk``, the words F1 .. Fk); no
+    ``--levels``: (argv, [])."""
+    argv = list(argv)
+    if "--levels" not in argv:
+        return argv, []
+    i = argv.index("--levels")
+    j = i + 1
+    while j < len(argv) and not argv[j].startswith("--"):
+        j += 1
+    return argv[:i] + argv[j:], argv[i + 1:j]
+
+
+def extend_levels(doc, levels):
+    """``--resume DIR --levels F1 .. Fk``: the state ``doc`` continues past the end of its
+    programme; F1 .. Fn must be its own n levels (n < k). Its levels and command line
+    become the longer programme; a CheckpointError names what does not fit."""
+    run = [float(f) for f in doc["levels"]]
+    if len(levels) <= len(run) or list(levels[:len(run)]) != run:
+        raise CheckpointError(f"--resume with --levels: the levels must begin with the run's "
+                              f"own {len(run)} ({' '.join(repr(f) for f in run)}) and add at "
+                              "least one")
+    if any(not (f > 0) for f in levels[len(run):]):
+        raise CheckpointError(f"--levels: bar force levels must be > 0 N, got "
+                              f"{levels[len(run):]}")
+    rest, _ = split_levels(doc["argv"])
+    doc["argv"] = rest + ["--levels"] + [repr(f) for f in levels]
+    doc["levels"] = list(levels)

@@ -202,17 +202,11 @@ def run_one(name, args, ranks, runs_dir: Path, rerun=False, say=print):
 def _more_levels(old, new):
     """The levels of ``new`` (a crush command line) when it is ``old`` with more levels after
     old's (the programme continued past its end: ``--resume DIR --levels ...``), else None."""
+    from ..crush.checkpoint import split_levels
+
     if not old or "--levels" not in old or "--levels" not in new:
         return None
-
-    def split(cmd):
-        i = cmd.index("--levels")
-        j = i + 1
-        while j < len(cmd) and not cmd[j].startswith("--"):
-            j += 1
-        return cmd[:i] + cmd[j:], cmd[i + 1:j]
-
-    (rest0, lv0), (rest1, lv1) = split(list(old)), split(list(new))
+    (rest0, lv0), (rest1, lv1) = split_levels(old), split_levels(new)
     if rest0 != rest1 or len(lv1) <= len(lv0) or lv1[:len(lv0)] != lv0:
         return None
     return lv1
