@@ -80,7 +80,7 @@ class PackingRun:
         return replace(self, stress=self.stress[:n], void_ratio=self.void_ratio[:n],
                        particles=self.particles[:n], mass=self.mass[:n],
                        broken=self.broken[:n], gradings=[g for g in self.gradings if g[0] <= n],
-                       complete=self.complete or n < len(self.stress),
+                       complete=True,       # its first n levels are all there
                        events=int(self.broken[n - 1]), time_steps=(), cost=(),
                        record={k: v for k, v in self.record.items() if k != "cpu_s_per_rank"})
 

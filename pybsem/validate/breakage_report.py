@@ -224,14 +224,6 @@ def _packing_numbers(run, plan):
             out.update(ncl_line_slope=k, ncl_line_r2=r2, ncl_line_dev=dev)
     except ValueError as exc:
         out["yield_error"] = str(exc)
-    try:
-        dn, rn, dm, rm = run.fractal(*_fit_range(plan))
-        out.update(df_number=dn, r2_number=rn, df_mass=dm, r2_mass=rm)
-    except ValueError as exc:
-        out["fractal_error"] = str(exc)
-    out["local_slopes"] = [float(np.log(run.void_ratio[k] / run.void_ratio[k - 1])
-                                 / np.log(run.stress[k] / run.stress[k - 1]))
-                           for k in range(1, len(run.stress))]
     per_level = {}
     for i, (k, _, _) in enumerate(run.gradings):
         try:
@@ -239,6 +231,12 @@ def _packing_numbers(run, plan):
         except ValueError:
             per_level[k] = None           # no fragment in the range yet
     out["fractal_per_level"] = per_level
+    last = per_level[run.gradings[-1][0]] if run.gradings else None
+    if last is not None:                  # D_f of the last grading
+        out.update(zip(("df_number", "r2_number", "df_mass", "r2_mass"), last))
+    out["local_slopes"] = [float(np.log(run.void_ratio[k] / run.void_ratio[k - 1])
+                                 / np.log(run.stress[k] / run.stress[k - 1]))
+                           for k in range(1, len(run.stress))]
     return out
 
 
