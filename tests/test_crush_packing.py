@@ -191,3 +191,54 @@ def test_bem_divided_among_two_ranks(tmp_path, lmp, bsem_plugin, plugin_adds_sha
         assert int(a["evaluated"]) + int(a["screened"]) == int(a["candidates"])
         assert int(b["evaluated"]) + int(b["screened"]) == int(b["candidates"])
     assert int(c1[0]["solvers_built"]) == 1 and int(c2[0]["solvers_built"]) == 2
+
+
+def _time_scales(dump):
+    """sqrt(I/kn) / r_b of every particle of a contact dump (pybsem.crush.scaling)."""
+    kn = float(dump.material["kn"])
+    rb = np.array([dump.shape_of(i).bounding_radius for i in dump.ids])
+    return np.sqrt(np.asarray(dump.particles["inertia"], float) / kn) / rb
+
+
+def test_density_scaling_keeps_the_time_step_and_the_true_masses(tmp_path, plugin_adds_shapes):
+    """With --density-scaling the fragments below the packing's rotational time scale T0
+    are made heavier so that they sit at T0: the time step stays the input's, the void
+    ratio comes from the true masses (the solid area agrees with the particles' areas), the
+    true mass is kept exactly, and a run resumed from its restart (the factors restored)
+    gives the same events and levels."""
+    args = [str(INPUT), "--strength", "1.2e6", "--criterion", "average", "--min-diameter",
+            "0.015", "--levels", "2e4", "1e5", "3e5", "--quiet", "--density-scaling",
+            "--restart-every", "1"] + SMALL
+    out = tmp_path / "scaled"
+    assert main(args + ["--out", str(out)]) == 0
+    summary = json.load(open(out / "summary.json"))
+    assert summary["broken"] > 10 and summary["density_scaling"]["fragments_scaled"] > 10
+    assert summary["density_scaling"]["largest_factor"] > 2.0
+    assert abs(summary["relative_mass_change"]) < 1e-12
+    # the step of the restart is the input's dt (without scaling these splits shorten it
+    # to a fifth: docs/breakage.md 6c)
+    assert json.load(open(out / "restart" / "state.json"))["dt"] == 1.0e-5
+    dumps = sorted((out / "dumps").glob("cycle_*.dump"))
+    first, last = read_dump(dumps[0]), read_dump(dumps[-1])
+    t0 = float(np.min(_time_scales(first)))
+    t = _time_scales(last)
+    # (LAMMPS computes I from the shape's density: rounding)
+    assert float(np.min(t)) >= t0 * (1 - 1e-12)
+    assert np.sum(np.isclose(t, t0, rtol=1e-12, atol=0)) > 10
+    # LAMMPS holds the scaled masses: heavier than the packing's
+    assert float(np.sum(last.particles["mass"])) > 1.2 * summary["initial_mass"]
+    # the void ratio from the true masses: the solid area m / (rho t) of the packing before
+    # any split (within 1 % of the particles' own areas: fragments of a disk's polygon have
+    # less area, and the density factor keeps their mass)
+    level = list(csv.DictReader(open(out / "levels.csv")))[-1]
+    mat = first.material
+    solid = summary["initial_mass"] / (mat["density"] * mat["thickness"])
+    assert float(level["solid_area"]) == pytest.approx(solid, rel=1e-12)
+    assert sum(last.shape_of(i).area for i in last.ids) == pytest.approx(solid, rel=1e-2)
+    assert float(level["mass"]) == pytest.approx(summary["initial_mass"], rel=1e-12)
+    # stopped after 3 cycles and resumed: the same run
+    part = tmp_path / "part"
+    assert main(args + ["--out", str(part), "--stop-after", "3"]) == 0
+    assert main(["--resume", str(part), "--quiet"]) == 0
+    for name in ("breakage.csv", "levels.csv", "grading.csv"):
+        assert (part / name).read_bytes() == (out / name).read_bytes(), name

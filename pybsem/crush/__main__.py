@@ -109,6 +109,13 @@ def _parser():
                         "towards the centroid until the smaller fragment has F "
                         "(docs/breakage.md 4); default 0: the crack through the critical "
                         "point")
+    p.add_argument("--density-scaling", action="store_true",
+                   help="packing: a fragment whose rotational time scale sqrt(I/kn)/r_b "
+                        "would fall below the packing's first gets its mass and inertia "
+                        "multiplied by one factor so that it does not, and the time step "
+                        "stays the input's (the dynamics change, not the quasi-static "
+                        "states; masses, void ratio and gradings use the true masses; "
+                        "docs/breakage.md 6c)")
     p.add_argument("--max-cycles", type=int, default=20,
                    help="packing: breakage cycles per level at most (default 20)")
     p.add_argument("--bem-cache-mb", type=float, default=DEFAULT_CACHE_BYTES / 2 ** 20,
@@ -324,7 +331,7 @@ def _packing(a, model, out, say, comm=None, resume=None, argv=(), lines=None):
                          a.min_diameter, a.max_cycles, variables=tuple(map(tuple, a.var)),
                          restart_every=a.restart_every, stop_after=a.stop_after,
                          stress_cycles=tuple(a.save_cycles), stress_every=a.stress_every,
-                         min_fragment=a.min_fragment,
+                         min_fragment=a.min_fragment, density_scaling=a.density_scaling,
                          bem_cache_bytes=a.bem_cache_mb * 2 ** 20)
     try:
         log = run_packing(setup, model, a.seed, out, say, comm, resume=resume, argv=argv,
@@ -363,6 +370,8 @@ def _write_packing(a, out, say, log, final=True):
                "relative_mass_change": (log.final_mass - log.initial_mass) / log.initial_mass,
                "shapes_added": log.shapes_added, "shapes_reused": log.shapes_reused,
                "failed_not_split": log.not_split,
+               "density_scaling": {"fragments_scaled": log.density_scaled,
+                                   "largest_factor": log.largest_density_scale},
                "history": {"parent_contacts": log.parent_contacts,
                            "continued": log.history_continued,
                            "fragment_contacts": log.fragment_contacts},

@@ -11,6 +11,7 @@ continues the parent's surviving contacts on them after the splits of a cycle.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,12 @@ class ParentState:
     omega: float
     mass: float
     inertia: float
+
+    def unscaled(self, s: float) -> "ParentState":
+        """The true mass and inertia of a parent whose density was scaled by ``s``
+        (pybsem.crush.scaling)."""
+        return self if s == 1.0 else dataclasses.replace(self, mass=self.mass / s,
+                                                          inertia=self.inertia / s)
 
     @classmethod
     def from_dump(cls, dump, atom_id):
@@ -98,19 +105,23 @@ class ShapeRegistry:
 
 
 def replace_by_fragments(lmp, split: Split, parent: ParentState, density: float,
-                         registry: ShapeRegistry, new_id: int, history_values: int = 0):
+                         registry: ShapeRegistry, new_id: int, history_values: int = 0,
+                         scales=(1.0, 1.0)):
     """Issue the LAMMPS commands that replace ``parent`` by the fragments of ``split``.
 
     ``density``: the parent's (kg/m^3); ``new_id``: the atom id the plus fragment gets
     (the largest id + 1: ``create_atoms`` numbers it so); ``history_values``: columns of
-    ``d2_bsem_history`` to clear (5 x history slots). Returns :class:`FragmentAtoms`.
+    ``d2_bsem_history`` to clear (5 x history slots); ``scales``: the (minus, plus)
+    fragments' density scaling factors (pybsem.crush.scaling: their shape entries get
+    ``s rho'``; masses and motion here are the true ones). Returns :class:`FragmentAtoms`.
     """
     rho_f = density * split.density_factor
     masses = split.masses(parent.mass)
     xs = parent.x + np.array([split.minus.centroid, split.plus.centroid]) @ rotation(parent.theta).T
     vs, oms = fragment_motion(parent.mass, parent.inertia, parent.x, parent.v, parent.omega,
                               masses, xs, split.inertias(parent.mass))
-    ks = tuple(registry.index(lmp, f.shape, rho_f) for f in (split.minus, split.plus))
+    ks = tuple(registry.index(lmp, f.shape, s * rho_f)
+               for f, s in zip((split.minus, split.plus), scales))
     lmp.command(f"create_atoms 1 single {num(float(xs[1, 0]))} {num(float(xs[1, 1]))} 0.0 "
                 "units box")
     for aid, k, x, v, om in ((parent.atom_id, ks[0], xs[0], vs[0], oms[0]),

@@ -29,6 +29,7 @@ from .checkpoint import save_state
 from .evaluate import Criteria, evaluate_cycle
 from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
+from .scaling import DensityScaling
 from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scene import Scene, SceneError, walls
 
@@ -53,6 +54,7 @@ class PackingSetup:
     min_fragment: float = 0.0         # smallest fragment, a fraction of the fragments'
                                       # area (the crack moved inward; splitter)
     bem_cache_bytes: float = DEFAULT_CACHE_BYTES   # per rank: the bem criteria's evaluators
+    density_scaling: bool = False     # small fragments heavier, the time step kept (scaling.py)
 
     def __post_init__(self):
         check_criterion(self.criterion)
@@ -86,6 +88,8 @@ class PackingLog:
     history_continued: int = 0  # of them continued on a fragment (breakage.md 4)
     fragment_contacts: int = 0  # contacts of the fragments found after the splits
     complete: bool = True      # False: stopped after stop_after cycles (resume it)
+    density_scaled: int = 0    # fragments created with a density scaling factor > 1
+    largest_density_scale: float = 1.0
 
     def as_dict(self):
         d = dict(self.__dict__)
@@ -99,15 +103,17 @@ class PackingLog:
         return cls(**d)
 
 
-def level_state(dump, density, thickness, where):
+def level_state(dump, density, thickness, where, masses=None):
     """Per-level numbers: bar stress (N/m^2 over the wall width and thickness), void ratio
-    e = (W h - A_s)/A_s with A_s = sum m/(rho t) (mass-equivalent solid area), particles."""
+    e = (W h - A_s)/A_s with A_s = sum m/(rho t) (mass-equivalent solid area), particles.
+    ``masses``: the particles' true masses (density scaling), default the dump's."""
     xlo, xhi, ylo, ybar = walls(dump, where)
-    solid = float(np.sum(dump.particles["mass"])) / (density * thickness)
+    mass = float(np.sum(dump.particles["mass"] if masses is None else masses))
+    solid = mass / (density * thickness)
     box = (xhi - xlo) * (ybar - ylo)
     return {"width": xhi - xlo, "height": ybar - ylo, "solid_area": solid,
             "void_ratio": (box - solid) / solid, "particles": dump.n_particles,
-            "mass": float(np.sum(dump.particles["mass"]))}
+            "mass": mass}
 
 
 def _split(dump, pid, crit, min_fragment=0.0):
@@ -144,10 +150,10 @@ def rotational_time_scale(dump, kn, skip=(), extra=()):
     return float(np.min(np.sqrt(m / kn) * np.sqrt(inertia / m) / rb))
 
 
-def _grading(dump):
-    """(area-equivalent diameters sorted, mass fraction passing) of the particles."""
+def _grading(dump, m):
+    """(area-equivalent diameters sorted, mass fraction passing) of the particles, ``m``
+    their true masses."""
     d = np.array([math.sqrt(4.0 * dump.shape_of(i).area / math.pi) for i in dump.ids])
-    m = np.asarray(dump.particles["mass"], float)
     order = np.argsort(d, kind="stable")
     return d[order], np.cumsum(m[order]) / m.sum()
 
@@ -174,7 +180,9 @@ class _Run:
         self.strengths = dict(zip(dump.ids.tolist(), self.model.sample(areas, self.rng)))
         self.log.initial_mass = float(np.sum(dump.particles["mass"]))
         # the input's time step keeps its ratio to the rotational time scale
-        self.dt_ratio = scene.lmp.extract_global("dt") / rotational_time_scale(dump, self.kn)
+        t0 = rotational_time_scale(dump, self.kn)
+        self.dt_ratio = scene.lmp.extract_global("dt") / t0
+        self.scaling = DensityScaling(t0 if self.setup.density_scaling else None)
 
     @property
     def kn(self):
@@ -187,6 +195,7 @@ class _Run:
                 "material": self.mat, "strengths": {str(k): v for k, v in self.strengths.items()},
                 "rng": self.rng.bit_generator.state, "registry": self.registry.as_dict(),
                 "evaluated": self.evaluated, "screened": self.screened,
+                "scaling": self.scaling.as_dict(),
                 "log": self.log.as_dict(), "lines": list(self.lines)}
 
     def restore(self, doc):
@@ -197,6 +206,9 @@ class _Run:
         self.rng.bit_generator.state = doc["rng"]
         self.registry = ShapeRegistry.from_dict(doc["registry"])
         self.evaluated, self.screened = doc["evaluated"], doc["screened"]
+        # a state saved before density scaling existed has none
+        self.scaling = (DensityScaling.from_dict(doc["scaling"]) if "scaling" in doc
+                        else DensityScaling())
         self.log = PackingLog.from_dict(doc["log"])
         self.lines[:] = doc["lines"]
 
@@ -230,19 +242,20 @@ class _Run:
         self.say(f"level {self.li + 1}/{len(levels)} (bar {force:.6g} N), cycle {self.cycle} "
                  f"({self.total} in all): {broken} broken, {len(self.log.events)} so far, "
                  f"{dump.n_particles} particles{bem}, {time.perf_counter() - self.t0:.1f} s")
+        masses = self.scaling.true_masses(dump)
         if broken == 0:
             st = level_state(dump, float(self.mat["density"]), float(self.mat["thickness"]),
-                             s.input)
+                             s.input, masses)
             st.update(level=self.li + 1, bar_force=force,
                       bar_stress=force / (st["width"] * float(self.mat["thickness"])),
                       cycles=self.cycle, broken=len(self.log.events),
                       screened_so_far=self.screened, evaluated_so_far=self.evaluated)
             self.log.levels.append(st)
-            self.log.gradings.append((self.li + 1,) + _grading(dump))
+            self.log.gradings.append((self.li + 1,) + _grading(dump, masses))
             self.li, self.cycle = self.li + 1, 1
         else:
             self.cycle += 1
-        self.log.final_mass = float(np.sum(dump.particles["mass"]))
+        self.log.final_mass = float(np.sum(masses))
 
     def split_all(self, scene, dump, found, force, n_eval):
         """Split every particle whose value reaches its strength; returns how many broke."""
@@ -258,18 +271,27 @@ class _Run:
             if split is None:
                 self.log.not_split += 1
                 continue
-            parent = ParentState.from_dump(dump, pid)
+            parent = ParentState.from_dump(dump, pid).unscaled(self.scaling.factor(pid))
             # the parent's own density (a fragment's is above the fix's), so m- + m+ = m
             density = parent.mass / (split.parent_area * thickness)
-            frag = replace_by_fragments(scene.lmp, split, parent, density, self.registry, new_id)
+            masses, inertias = split.masses(parent.mass), split.inertias(parent.mass)
+            frags = (split.minus, split.plus)
+            scales = tuple(self.scaling.new_factor(i, f.shape.bounding_radius, self.kn)
+                           for i, f in zip(inertias, frags))
+            frag = replace_by_fragments(scene.lmp, split, parent, density, self.registry, new_id,
+                                        scales=scales)
+            self.scaling.set(pid, scales[0])
+            self.scaling.set(new_id, scales[1])
+            self.log.density_scaled += sum(f > 1.0 for f in scales)
+            self.log.largest_density_scale = max(self.log.largest_density_scale, *scales)
             strength = self.strengths[pid]
             self.strengths[pid], self.strengths[new_id] = self.model.sample(
                 np.array([split.minus.area, split.plus.area]), self.rng)
             R = rotation(parent.theta)
             p, e = parent.x + R @ split.point, R @ split.normal
             cracks.append(Crack(pid, new_id, p, e))
-            bodies += [(m, i, f.shape.bounding_radius) for m, i, f in zip(
-                split.masses(parent.mass), split.inertias(parent.mass), (split.minus, split.plus))]
+            bodies += [(s * m, s * i, f.shape.bounding_radius)
+                       for m, i, f, s in zip(masses, inertias, frags, scales)]
             self.log.events.append({
                 "level": self.li + 1, "bar_force": force, "cycle": self.cycle, "dump": n_eval,
                 "particle": pid, "criterion_value": c.value, "strength": strength,
@@ -284,7 +306,8 @@ class _Run:
         # the fragments' rotation: shorten the step (never lengthen it) before any run
         dt = self.dt_ratio * rotational_time_scale(dump, self.kn, [c.parent for c in cracks],
                                                    bodies)
-        if dt < scene.lmp.extract_global("dt"):
+        # (a relative 1e-12 below: the rounding of dt_ratio * T0, a scaled fragment's T)
+        if dt < scene.lmp.extract_global("dt") * (1.0 - 1e-12):
             scene.lmp.command(f"timestep {dt!r}")
         self.transfer_history(scene, dump, hist, cracks)
         return len(cracks)
