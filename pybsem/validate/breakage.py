@@ -10,7 +10,9 @@ the page, its figures and CSVs (:mod:`pybsem.validate.breakage_report`):
 3. ``compression``: one-dimensional compression of ``inputs/compression1d.in`` (50 x 40 =
    2000 grains) with the ``octahedral`` criterion, on 2 ranks (``--ranks``); with
    ``--ranks 1`` also ``compression-2ranks``, the same run on 2 ranks (the statistics on 1
-   and 2 ranks at 2000 grains);
+   and 2 ranks at 2000 grains); ``compression-scaled``, the same scene on 1 rank with
+   ``--density-scaling`` (docs/breakage.md 6c), a lower comminution limit and a longer
+   programme (more generations of fragments);
 4. ``criteria-<criterion>``: the same input at 14 x 14 = 196 grains with each criterion,
    and ``criteria-octahedral-2ranks``, the octahedral one again on 2 ranks (validation 3's
    statistics on 1 and 2 ranks).
@@ -76,6 +78,11 @@ class Plan:
     seed: int = 7
     restart_every: int = 1               # packing runs: a restart after every cycle, so a
                                          # stopped run resumes (run_one) where it stopped
+    # validation 3 once more on 1 rank with density scaling (breakage.md 6c) and a lower
+    # comminution limit: more generations of fragments at the time step of the first
+    # levels (0: not run)
+    scaled_min_diameter: float = 0.007   # m: 0.175 grain diameters
+    scaled_more_stresses: tuple = (4e6, 6.3e6, 1e7, 1.6e7)   # after `stresses`
 
     def forces(self, nx, more=()):
         """Bar forces F = sigma W t of the programme (and the stresses ``more`` after it)
@@ -85,7 +92,7 @@ class Plan:
 
 
 QUICK = Plan(single_n=12, stresses=(3e5, 1e6, 2e6, 4e6), more_stresses=(), scene=(4, 3),
-             criteria_scene=(4, 3), max_cycles=3)
+             criteria_scene=(4, 3), max_cycles=3, scaled_min_diameter=0.0)
 
 
 def commit_of(repo=REPO):
@@ -115,10 +122,10 @@ def crush_runs(plan: Plan):
                                          str(plan.single_n), "--seed", "11", "--criterion",
                                          "bem", "--stress-step", repr(step)] + weib, 1))
 
-    def packing(nx, nlayer, criterion, more=()):
+    def packing(nx, nlayer, criterion, more=(), min_diameter=plan.min_diameter):
         return ([str(INPUT), "--var", "nx", str(nx), "--var", "nlayer", str(nlayer),
                  "--var", "shapes", str(SHAPES), "--criterion", criterion, "--seed",
-                 str(plan.seed), "--min-diameter", repr(plan.min_diameter), "--max-cycles",
+                 str(plan.seed), "--min-diameter", repr(min_diameter), "--max-cycles",
                  str(plan.max_cycles), "--restart-every", str(plan.restart_every),
                  "--levels"] + [repr(f) for f in plan.forces(nx, more)] + weib)
 
@@ -127,6 +134,10 @@ def crush_runs(plan: Plan):
                  plan.ranks))
     if plan.ranks == 1:     # validation 3's statistics on 1 and 2 ranks, at its own size
         runs.append(("compression-2ranks", packing(*plan.scene, plan.criterion), 2))
+    if plan.scaled_min_diameter:
+        runs.append(("compression-scaled", packing(
+            *plan.scene, plan.criterion, plan.scaled_more_stresses,
+            plan.scaled_min_diameter) + ["--density-scaling"], 1))
     for c in CRITERIA:
         runs.append((f"criteria-{c}", packing(*plan.criteria_scene, c), 1))
     # the same statistics on 1 and 2 ranks: validation 3's criterion on the smaller scene
