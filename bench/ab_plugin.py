@@ -7,7 +7,10 @@ For checking a change of the plugin: build each version into a directory of its 
         --sizes 400 6400 --repeats 3
 
 Each build runs the same input (LAMMPS_PLUGIN_PATH set to its directory; a
-LAMMPS_PLUGIN_PATH in LMP is replaced). Reports particle-steps per CPU-second (median) and
+LAMMPS_PLUGIN_PATH in LMP is replaced). Without LMP the wheel's own binary runs, not the
+`lmp` console script: that one puts the installed plugin first on the path, and LAMMPS
+ignores a second plugin of the same styles, so every build would run the installed
+plugin. Each run's log must show its build's plugin, and only that, loaded. Reports particle-steps per CPU-second (median) and
 whether the final positions, orientations, velocities and forces are bitwise the same as
 those of the first build.
 """
@@ -24,11 +27,40 @@ sys.path.insert(0, HERE)
 import dem  # noqa: E402
 
 
+def wheel_lmp_cmd():
+    """The lammps wheel's binary with the library paths the console script would set
+    (libpython's directory, the mpich wheel's libmpi), loading plugins only from
+    LAMMPS_PLUGIN_PATH."""
+    import sysconfig
+    from importlib import metadata
+
+    import lammps
+
+    libs = [sysconfig.get_config_var("LIBDIR")]
+    libs += [str(f.locate().parent) for f in metadata.files("mpich") or ()
+             if "libmpi.so" in str(f)][:1]
+    return ["env", "LD_LIBRARY_PATH=" + ":".join(libs),
+            os.path.join(os.path.dirname(lammps.__file__), "lmp")]
+
+
+def loaded_plugins(log):
+    """The directories of the log's 'Loaded N plugins from DIR' lines."""
+    with open(log) as f:
+        return [line.split(" from ", 1)[1].strip() for line in f
+                if line.startswith("Loaded ") and " plugins from " in line]
+
+
 def run(cmd_words, plugin_dir, inp, log, cwd):
     words = [w for w in cmd_words if not w.startswith("LAMMPS_PLUGIN_PATH=")]
     env = dict(os.environ, LAMMPS_PLUGIN_PATH=plugin_dir)
     cmd = words + ["-in", inp, "-log", log, "-screen", "none"]
     p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=env)
+    if p.returncode == 0:
+        dirs = [os.path.realpath(d) for d in loaded_plugins(log)]
+        if dirs != [os.path.realpath(plugin_dir)]:
+            sys.exit(f"ab_plugin: {log} loaded the plugins of {dirs}, not only {plugin_dir}: "
+                     "LAMMPS keeps the first plugin of a style, so this would not measure the "
+                     "build; run the wheel's binary (unset LMP, docs/performance.md 1)")
     return p.returncode == 0, (p.stdout + p.stderr)[-1500:]
 
 
@@ -41,7 +73,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     # absolute: the runs start in the work directory
     builds = [(name, os.path.abspath(d)) for name, d in (b.split("=", 1) for b in a.builds)]
-    words = dem.lmp_cmd()
+    words = dem.lmp_cmd() if "LMP" in os.environ else wheel_lmp_cmd()
     wd = dem.workdir()
     tag = time.strftime("%H%M%S")
     rows = []
