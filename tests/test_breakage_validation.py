@@ -157,6 +157,15 @@ def test_quick_chain_keeps_mass_and_particles(tmp_path, plugin_adds_shapes):
     row = next(r for r in rows if r["run"] == "compression")
     assert float(row["mass_change"]) < 1e-12 and int(row["lost"]) == 0
     assert (out / "figures" / "breakage_compression.png").stat().st_size > 0
+    # compression-scaled (--density-scaling, a lower comminution limit): its fragments kept
+    # the input's time step, its true mass is kept, and the page has its section
+    scaled = json.loads((runs / "compression-scaled" / "summary.json").read_text())
+    assert scaled["density_scaling"]["fragments_scaled"] > 0 and scaled["broken"] > 0
+    state = json.loads((runs / "compression-scaled" / "restart" / "state.json").read_text())
+    assert state["dt"] == 1.0e-5                         # inputs/compression1d.in's dt
+    row = next(r for r in rows if r["run"] == "compression-scaled")
+    assert float(row["mass_change"]) < 1e-12 and int(row["lost"]) == 0
+    assert "### 3b." in page and (out / "figures" / "breakage_grading_scaled.png").exists()
     single = list(csv.DictReader(open(out / "figures" / "breakage_single.csv")))
     assert single[0]["criterion"] == "average" and int(single[0]["level"]) == 21
     # kept on a second call: the command recorded is the same, nothing runs again

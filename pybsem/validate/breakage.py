@@ -92,7 +92,8 @@ class Plan:
 
 
 QUICK = Plan(single_n=12, stresses=(3e5, 1e6, 2e6, 4e6), more_stresses=(), scene=(4, 3),
-             criteria_scene=(4, 3), max_cycles=3, scaled_min_diameter=0.0)
+             criteria_scene=(4, 3), max_cycles=3, scaled_min_diameter=0.01,
+             scaled_more_stresses=())
 
 
 def commit_of(repo=REPO):

@@ -123,6 +123,49 @@ def compression_section(plan, packs, records, commit, when, fit_range, mcdowell,
 ![compression](figures/breakage_compression.png)
 
 ![grading](figures/breakage_grading.png)
+{_scaled_section(plan, packs.get("compression-scaled"), commit, when)}"""
+
+
+def _scaled_section(plan, scaled, commit, when):
+    """The compression-scaled run ('' without it): the same scene with density scaling and a
+    lower comminution limit, its level table and verdicts."""
+    if scaled is None:
+        return ""
+    run, v = scaled
+    stresses = ", ".join(f"{s / 1e6:g}" for s in plan.stresses + plan.scaled_more_stresses)
+    status = ("" if v["complete"] else
+              f" The run was stopped after {v['levels']} of its "
+              f"{len(plan.stresses) + len(plan.scaled_more_stresses)} levels (it continues "
+              "from its last restart when the command is given again); the numbers are of "
+              "those levels.")
+    return f"""
+### 3b. The same scene with density scaling and a comminution limit of {plan.scaled_min_diameter:g} m
+
+`compression-scaled`: the scene, criterion, seed and strengths above, on 1 rank, with
+`--density-scaling` (docs/breakage.md 6c: a fragment whose rotational time scale would
+fall below the packing's first is made heavier, so the time step stays the input's) and
+`--min-diameter {plan.scaled_min_diameter:g}` ({plan.scaled_min_diameter / 0.04:.3g} grain
+diameters instead of {plan.min_diameter / 0.04:.3g}: about two more generations of
+halvings), bar stresses {stresses} MPa.{status}
+
+{TABLE}
+{_pack_row(run.name, v, run)}
+
+({commit(run.record)}; {when(run.record)}.)
+
+{_level_table(run, v)}
+- **Yield stress** {_mpa(v.get('yield_stress'))}; NCL slope {_f(v.get('ncl_slope'), '.3f')}
+  over {v.get('after', 0)} levels.
+- **Straightness of the NCL**: {_straightness(v)}
+- **Fractal dimension**, fitted over D = {plan.scaled_min_diameter:g} to {0.95 * 0.04:g} m:
+  {_f(v.get('df_number'), '.2f')} (count), {_f(v.get('df_mass'), '.2f')} (mass).
+  {_fractal_trend(v)}
+- **Mass**: largest |m - m0|/m0 over the levels {v['mass_change']:.1e} (true masses;
+  target 1e-12): {_verdict(v['mass_change'] <= 1e-12)}. **Particles lost**: {v['lost']}.
+
+![compression, density scaling](figures/breakage_compression_scaled.png)
+
+![grading, density scaling](figures/breakage_grading_scaled.png)
 """
 
 

@@ -9,6 +9,7 @@ and writes ``OUT/breakage-validation.md``, ``OUT/figures/breakage_*.png`` and
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import re
@@ -211,6 +212,14 @@ def _fit_range(plan):
     return plan.min_diameter, 0.95 * GRAIN
 
 
+def plan_of(plan, name):
+    """The plan as it applies to run ``name``: compression-scaled has its own comminution
+    limit (the fractal fit's lower end)."""
+    if name == "compression-scaled":
+        return dataclasses.replace(plan, min_diameter=plan.scaled_min_diameter)
+    return plan
+
+
 def _packing_numbers(run, plan):
     out = {"run": run.name, "levels": len(run.stress), "complete": run.complete,
            "particles": int(run.particles[-1]), "broken": int(run.broken[-1]),
@@ -240,10 +249,15 @@ def _packing_numbers(run, plan):
     return out
 
 
-def _compression_figures(run, nums, plan, figs):
+def _compression_figures(run, nums, plan, figs, suffix="", also=None):
+    """breakage_compression{suffix}.png (e against sigma, with the yield fit) and
+    breakage_grading{suffix}.png; ``also``: (label, run) of a second compression curve."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     ax.loglog(run.stress / 1e6, run.void_ratio, "o-", ms=4, label=f"{run.initial_particles} grains")
+    if also is not None:
+        ax.loglog(also[1].stress / 1e6, also[1].void_ratio, "s:", ms=3, color="grey",
+                  label=also[0])
     if "yield_stress" in nums:
         y = run.yield_fit()
         xs = np.log(run.stress)
@@ -257,10 +271,10 @@ def _compression_figures(run, nums, plan, figs):
     _plain(ax)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, figs / "breakage_compression.png")
+    _save(fig, figs / f"breakage_compression{suffix}.png")
 
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    at = np.geomspace(0.2 * GRAIN, 1.05 * GRAIN, 40)
+    at = np.geomspace(min(0.2 * GRAIN, 0.8 * plan.min_diameter), 1.05 * GRAIN, 40)
     for k, d, m in run.gradings:
         passing, _ = data.grading_points(d, m, at)
         ax.loglog(at, _positive(passing), label=f"{run.stress[k - 1] / 1e6:.2g} MPa")
@@ -276,7 +290,7 @@ def _compression_figures(run, nums, plan, figs):
     _plain(ax, y=False)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    _save(fig, figs / "breakage_grading.png")
+    _save(fig, figs / f"breakage_grading{suffix}.png")
 
 
 def _criteria_figure(runs, figs):
@@ -341,10 +355,14 @@ def write_report(plan, runs, runs_dir, out, quick=False) -> Path:
             if err:
                 notes.append(err)
             else:
-                packs[name] = (run, _packing_numbers(run, plan))
+                packs[name] = (run, _packing_numbers(run, plan_of(plan, name)))
     main = packs.get("compression") or packs.get(f"criteria-{plan.criterion}")
     if main:
         _compression_figures(*main, plan, figs)
+    if "compression-scaled" in packs:
+        _compression_figures(*packs["compression-scaled"], plan_of(plan, "compression-scaled"),
+                             figs, "_scaled", also=main and (
+                                 f"--min-diameter {plan.min_diameter:g}, not scaled", main[0]))
     records = {name: json.loads((runs_dir / name / "run.json").read_text())
                for name, _, _ in runs if (runs_dir / name / "run.json").exists()}
     crit = [packs[n][0] for n in packs if n.startswith("criteria") and not n.endswith("ranks")]
