@@ -166,6 +166,8 @@ def stopped_run(tmp_path_factory, plugin_adds_shapes):
     (["--stop-after=-1", "--strength", "1e6", str(INPUT)], "--stop-after must be >= 0"),
     (["--save-cycles", "0", "--strength", "1e6", str(INPUT)], "--save-cycles must be >= 1"),
     (["--single", "--strength", "1e6", "--restart-every", "2"], "options of the packing mode"),
+    (["--single", "--strength", "1e6", "--density-scaling"], "options of the packing mode"),
+    (["--resume", "RUN", "--density-scaling"], "only --quiet, --plot, --restart-every"),
 ])
 def test_bad_resume_input(tmp_path, capsys, extra, message, stopped_run):
     args = [str(tmp_path / "run") if x == "DIR" else str(stopped_run) if x == "RUN" else x

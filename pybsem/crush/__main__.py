@@ -210,9 +210,10 @@ def _check(p, a):
             p.error(f"--{name.replace('_', '-')} must be >= 0, got {getattr(a, name)}")
     if any(k < 1 for k in a.save_cycles):
         p.error(f"--save-cycles must be >= 1, got {a.save_cycles}")
-    if a.single and (a.restart_every or a.stop_after or a.save_cycles or a.stress_every):
-        p.error("--restart-every, --stop-after, --save-cycles and --stress-every are "
-                "options of the packing mode")
+    if a.single and (a.restart_every or a.stop_after or a.save_cycles or a.stress_every
+                     or a.density_scaling):
+        p.error("--restart-every, --stop-after, --save-cycles, --stress-every and "
+                "--density-scaling are options of the packing mode")
     if not a.bem_cache_mb > 0:       # nan fails too
         p.error(f"--bem-cache-mb must be > 0 (inf: no bound), got {a.bem_cache_mb!r}")
     if not 0.0 <= a.min_fragment <= 0.4:
