@@ -201,8 +201,8 @@ def _time_scales(dump):
 
 
 def test_density_scaling_keeps_the_time_step_and_the_true_masses(tmp_path, plugin_adds_shapes):
-    """With --density-scaling the fragments below the packing's rotational time scale T0
-    are made heavier so that they sit at T0: the time step stays the input's, the void
+    """With --density-scaling the fragments below twice the packing's rotational time scale
+    T0 are made heavier so that they sit at 2 T0: the time step stays the input's, the void
     ratio comes from the true masses (the solid area agrees with the particles' areas), the
     true mass is kept exactly, and a run resumed from its restart (the factors restored)
     gives the same events and levels."""
@@ -222,9 +222,9 @@ def test_density_scaling_keeps_the_time_step_and_the_true_masses(tmp_path, plugi
     first, last = read_dump(dumps[0]), read_dump(dumps[-1])
     t0 = float(np.min(_time_scales(first)))
     t = _time_scales(last)
-    # (LAMMPS computes I from the shape's density: rounding)
+    # they sit at 2 T0 (scaling.MARGIN); LAMMPS computes I from the shape's density: rounding
     assert float(np.min(t)) >= t0 * (1 - 1e-12)
-    assert np.sum(np.isclose(t, t0, rtol=1e-12, atol=0)) > 10
+    assert np.sum(np.isclose(t, 2.0 * t0, rtol=1e-12, atol=0)) > 10
     # LAMMPS holds the scaled masses: heavier than the packing's
     assert float(np.sum(last.particles["mass"])) > 1.2 * summary["initial_mass"]
     # the void ratio from the true masses: the solid area m / (rho t) of the packing before
@@ -239,6 +239,10 @@ def test_density_scaling_keeps_the_time_step_and_the_true_masses(tmp_path, plugi
     # stopped after 3 cycles and resumed: the same run
     part = tmp_path / "part"
     assert main(args + ["--out", str(part), "--stop-after", "3"]) == 0
+    # stopped right after a cycle that split: the mass balance of the true masses still holds
+    stopped = json.load(open(part / "summary.json"))
+    assert not stopped["complete"] and stopped["density_scaling"]["fragments_scaled"] > 0
+    assert abs(stopped["relative_mass_change"]) < 1e-12
     assert main(["--resume", str(part), "--quiet"]) == 0
     for name in ("breakage.csv", "levels.csv", "grading.csv"):
         assert (part / name).read_bytes() == (out / name).read_bytes(), name

@@ -29,7 +29,7 @@ from .checkpoint import save_state
 from .evaluate import Criteria, evaluate_cycle
 from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
-from .scaling import DensityScaling
+from .scaling import MARGIN, DensityScaling
 from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scene import Scene, SceneError, walls
 
@@ -182,7 +182,7 @@ class _Run:
         # the input's time step keeps its ratio to the rotational time scale
         t0 = rotational_time_scale(dump, self.kn)
         self.dt_ratio = scene.lmp.extract_global("dt") / t0
-        self.scaling = DensityScaling(t0 if self.setup.density_scaling else None)
+        self.scaling = DensityScaling(MARGIN * t0 if self.setup.density_scaling else None)
 
     @property
     def kn(self):
@@ -221,6 +221,8 @@ class _Run:
         dump = scene.dump()
         self.total += 1
         n_eval = scene.n_dump
+        # the dump's true masses, with the factors of its particles (split_all changes them)
+        masses = self.scaling.true_masses(dump)
         broken, cost = 0, None
         if self.cycle <= s.max_cycles:
             found, cost = evaluate_cycle(crit, dump, self.strengths, s.min_diameter, self.comm)
@@ -242,7 +244,6 @@ class _Run:
         self.say(f"level {self.li + 1}/{len(levels)} (bar {force:.6g} N), cycle {self.cycle} "
                  f"({self.total} in all): {broken} broken, {len(self.log.events)} so far, "
                  f"{dump.n_particles} particles{bem}, {time.perf_counter() - self.t0:.1f} s")
-        masses = self.scaling.true_masses(dump)
         if broken == 0:
             st = level_state(dump, float(self.mat["density"]), float(self.mat["thickness"]),
                              s.input, masses)

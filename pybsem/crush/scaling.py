@@ -4,12 +4,16 @@ The time step of a crushing run follows the shortest rotational time scale of it
 ``T = sqrt(m/kn) rho_g/r_b = sqrt(I/kn)/r_b`` (packing.rotational_time_scale). Each
 generation of fragments shortens it (half an octagon: x0.55), so a low comminution limit
 makes every later level dearer. With density scaling a fragment whose ``T`` would fall below
-``T0``, the shortest of the packing before any split, gets mass and moment of inertia
-multiplied by one factor
+``MARGIN T0``, ``T0`` the shortest of the packing before any split, gets mass and moment of
+inertia multiplied by one factor
 
-    s = max(1, (T0 / T)^2)          so that sqrt(s I / kn) / r_b >= T0,
+    s = max(1, (MARGIN T0 / T)^2)    so that sqrt(s I / kn) / r_b >= MARGIN T0 > T0,
 
-and the time step stays the input's. The factor changes the dynamics only: the contact
+and the time step stays the input's. MARGIN = 2: with the fragments exactly at ``T0``,
+fragments wedged among several neighbours (up to 12 contacts, against 4-6 of a grain at
+``T0``) kept spinning on the 196-grain 1D compression at 1 MPa (|omega| 1.7 rad/s, |sum tau|
+279 N m after 1e5 steps) and the level never became quasi-static; with 2 T0 the programme
+ran through (docs/breakage.md 6c). The factor changes the dynamics only: the contact
 forces of a quasi-static state (the criteria of fix bsem/quasistatic) do not depend on the
 masses, and the inputs it is meant for have no gravity. Everything physical is kept in the
 true masses ``m = rmass / s``: the fragments' masses (exact, breakage.md 4), the void
@@ -25,10 +29,13 @@ import numpy as np
 
 __all__ = ["DensityScaling"]
 
+MARGIN = 2.0      # the scaled fragments' time scale, in units of the packing's first
+
 
 class DensityScaling:
     """Per-particle factors ``s >= 1`` (id -> s; absent: 1). ``t_floor``: the rotational
-    time scale ``T0`` fragments are kept at; None: no scaling (every factor 1)."""
+    time scale fragments are kept at (MARGIN times the packing's first); None: no scaling
+    (every factor 1)."""
 
     def __init__(self, t_floor: float | None = None, factors: dict | None = None):
         if t_floor is not None and not t_floor > 0:
