@@ -188,6 +188,24 @@ def _level_table(run, v):
 
 
 def _straightness(v):
+    return _line(v) + _at_limit(v)
+
+
+def _at_limit(v):
+    """How much of the last grading is below the comminution limit (it no longer breaks)."""
+    b = v.get("below_limit")
+    if b is None:
+        return ""
+    text = (f" At the last level {100 * b:.0f} % of the mass is in particles below the "
+            "comminution limit, which no longer break")
+    if b < 0.5:
+        return text + "."
+    return (text + ": the last levels compress a packing crushed down to the limit, so "
+            "this line is not yet that of continued crushing through self-similar "
+            "generations, which needs a lower limit.")
+
+
+def _line(v):
     k = v.get("local_slopes", [])
     grow = [b / a for a, b in zip(k[:-1], k[1:]) if a < 0 and b < 0]
     trend = ""

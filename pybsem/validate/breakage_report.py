@@ -240,6 +240,9 @@ def _packing_numbers(run, plan):
         except ValueError:
             per_level[k] = None           # no fragment in the range yet
     out["fractal_per_level"] = per_level
+    if run.gradings:        # the mass that can no longer break at the last level
+        _, d, m = run.gradings[-1]
+        out["below_limit"] = float(data.grading_points(d, m, [plan.min_diameter])[0][0])
     last = per_level[run.gradings[-1][0]] if run.gradings else None
     if last is not None:                  # D_f of the last grading
         out.update(zip(("df_number", "r2_number", "df_mass", "r2_mass"), last))
