@@ -143,7 +143,7 @@ def _scaled_section(plan, scaled, commit, when):
 
 `compression-scaled`: the scene, criterion, seed and strengths above, on 1 rank, with
 `--density-scaling` (docs/breakage.md 6c: a fragment whose rotational time scale would
-fall below the packing's first is made heavier, so the time step stays the input's) and
+fall below twice the packing's first is made heavier, so the time step stays the input's) and
 `--min-diameter {plan.scaled_min_diameter:g}` ({plan.scaled_min_diameter / 0.04:.3g} grain
 diameters instead of {plan.min_diameter / 0.04:.3g}: about two more generations of
 halvings), bar stresses {stresses} MPa.{status}

@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""Why does a crushing run's quasi-static run not end? Run its next one from its restart.
+
+    python bench/settle_probe.py out/breakage-validation/compression-scaled --steps 20000
+
+Reads DIR/restart/state.json (a run of ``python -m pybsem.crush`` with --restart-every or
+--stop-after; start it from the directory the run was started in), rebuilds the scene
+from the restart as ``--resume`` does, applies the bar force of the level the run was at,
+runs ``--steps`` steps and prints fix bsem/quasistatic's largest |sum F|, |sum tau|, |v|,
+|omega| and the number of failing bodies, then the particles with the largest |sum tau|:
+mass and inertia as LAMMPS holds them, the density scaling factor, |omega|, contacts.
+Writes nothing in DIR (the LAMMPS log and a contact dump go to --work).
+"""
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pybsem.crush.__main__ import _parser
+from pybsem.crush.checkpoint import load_state
+from pybsem.crush.packing import PackingSetup
+from pybsem.crush.scene import Scene
+from pybsem.dump import read_dump
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("run", help="the crushing run's --out directory")
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--top", type=int, default=10, help="particles listed (default 10)")
+    ap.add_argument("--work", default=None, help="where the log and dump go (default: a "
+                    "temporary directory)")
+    a = ap.parse_args(argv)
+    doc = load_state(a.run)
+    if doc.get("cwd") != os.getcwd():
+        sys.exit(f"settle_probe: start it from {doc.get('cwd')} (the run's directory)")
+    b = _parser().parse_args(doc["argv"])
+    setup = PackingSetup(b.input, b.criterion, variables=tuple(map(tuple, b.var)))
+    work = Path(a.work or tempfile.mkdtemp(prefix="settle_probe_"))
+    work.mkdir(parents=True, exist_ok=True)
+    sc = Scene(setup, work, None, restart=doc["restart_path"], step=doc["step"],
+               n_dump=doc["n_dump"])
+    lmp = sc.lmp
+    lmp.command(f"timestep {doc['dt']!r}")
+    force = float(doc["levels"][doc["li"]])
+    y, vel = float(lmp.extract_variable("yb")), float(lmp.extract_variable("vb"))
+    lmp.command("unfix bar")
+    lmp.command(f"fix bar all bsem/bar y {y!r} force {-force!r} mass {sc.bar_mass!r} "
+                f"damping {sc.bar_damping!r} velocity {vel!r}")
+    lmp.command(f"run {a.steps}")
+    q = [lmp.extract_fix("qs", 0, 1, i) for i in range(11)]
+    print(f"level {doc['li'] + 1} (bar {force:.6g} N), cycle {doc['cycle']}: after {a.steps} "
+          f"steps |sum F| {q[0]:.3g} N, |sum tau| {q[1]:.3g} N m, |v| {q[2]:.3g} m/s, "
+          f"|omega| {q[3]:.3g} rad/s, {int(q[4])} bodies failing; bar |FY + R| {q[9]:.3g} N")
+    path = work / "probe.dump"
+    lmp.command(f"write_contact_dump {path}")
+    d = read_dump(path)
+    p = d.particles
+    factors = {int(k): v for k, v in doc.get("scaling", {}).get("factors", {}).items()}
+    print("id  mass (kg)  inertia (kg m^2)  scale  |omega| (rad/s)  |sum tau| (N m)  contacts")
+    for i in np.argsort(-np.abs(np.asarray(p["torque"], float)))[:a.top]:
+        pid = int(d.ids[i])
+        print(f"{pid} {p['mass'][i]:.4g} {p['inertia'][i]:.4g} {factors.get(pid, 1.0):.3g} "
+              f"{abs(p['omega'][i]):.3g} {abs(p['torque'][i]):.3g} {int(p['ncontacts'][i])}")
+    sc.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
