@@ -29,8 +29,8 @@ from .checkpoint import save_state
 from .evaluate import Criteria, evaluate_cycle
 from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
-from .scaling import MARGIN, DensityScaling
 from .history import Crack, continue_history, forget_parents, parent_contacts
+from .scaling import MARGIN, DensityScaling
 from .scene import Scene, SceneError, walls
 
 __all__ = ["PackingSetup", "PackingLog", "run_packing", "SceneError", "level_state"]
