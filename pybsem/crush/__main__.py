@@ -101,7 +101,7 @@ def _parser():
                         "point")
     p.add_argument("--density-scaling", action="store_true",
                    help="packing: a fragment whose rotational time scale sqrt(I/kn)/r_b "
-                        "would fall below the packing's first gets its mass and inertia "
+                        "would fall below twice the packing's first gets its mass and inertia "
                         "multiplied by one factor so that it does not, and the time step "
                         "stays the input's (the dynamics change, not the quasi-static "
                         "states; masses, void ratio and gradings use the true masses; "

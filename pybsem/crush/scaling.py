@@ -54,17 +54,13 @@ class DensityScaling:
         return m / np.array([self.factor(i) for i in dump.ids])
 
     def new_factor(self, inertia, bounding_radius, kn) -> float:
-        """s = max(1, (T0 / T)^2), T = sqrt(I/kn)/r_b of a body with true inertia I."""
+        """s = max(1, (t_floor / T)^2), T = sqrt(I/kn)/r_b of a body with true inertia I
+        (t_floor = MARGIN T0: a rounding of s leaves the body far above T0, which sets the
+        step)."""
         if self.t_floor is None:
             return 1.0
         t = math.sqrt(inertia / kn) / bounding_radius
-        if t >= self.t_floor:
-            return 1.0
-        s = (self.t_floor / t) ** 2
-        # not a rounding below T0, which would shorten the step by an ulp
-        while math.sqrt(s * inertia / kn) / bounding_radius < self.t_floor:
-            s = math.nextafter(s, math.inf)
-        return s
+        return max(1.0, (self.t_floor / t) ** 2)
 
     def set(self, pid, s):
         if s == 1.0:
