@@ -5,6 +5,7 @@ each verdict from the numbers of :func:`pybsem.validate.breakage_report._packing
 
 from __future__ import annotations
 
+from .breakage import GRAIN
 from .breakage_text import TABLE, _f, _mpa, _pack_row, _verdict
 
 __all__ = ["compression_section"]
@@ -21,7 +22,7 @@ def compression_section(plan, packs, records, commit, when, fit_range, mcdowell,
                      + f" (the 2-rank run below: the first {len(plan.stresses)} levels)")
     scene = (f"`inputs/compression1d.in`, {nx} x {nl} = {nx * nl} grains (a random mix of the "
              "octagon, decagon and dodecagon of inputs/shapes.txt, all of area-equivalent "
-             "diameter 0.04 m, random orientations on hex sites) between two walls and a floor "
+             f"diameter {GRAIN:g} m, random orientations on hex sites) between two walls and a floor "
              f"under the force-driven bar; criterion `{plan.criterion}`, comminution limit "
              f"`--min-diameter {plan.min_diameter:g}`, at most {plan.max_cycles} breakage cycles "
              "per level (failing particles left at the end carry over to the next level), bar "
@@ -123,10 +124,10 @@ def compression_section(plan, packs, records, commit, when, fit_range, mcdowell,
 ![compression](figures/breakage_compression.png)
 
 ![grading](figures/breakage_grading.png)
-{_scaled_section(plan, packs.get("compression-scaled"), commit, when)}"""
+{_scaled_section(plan, packs.get("compression-scaled"), commit, when, fit_range)}"""
 
 
-def _scaled_section(plan, scaled, commit, when):
+def _scaled_section(plan, scaled, commit, when, fit_range):
     """The compression-scaled run ('' without it): the same scene with density scaling and a
     lower comminution limit, its level table and verdicts."""
     if scaled is None:
@@ -144,8 +145,8 @@ def _scaled_section(plan, scaled, commit, when):
 `compression-scaled`: the scene, criterion, seed and strengths above, on 1 rank, with
 `--density-scaling` (docs/breakage.md 6c: a fragment whose rotational time scale would
 fall below twice the packing's first is made heavier, so the time step stays the input's) and
-`--min-diameter {plan.scaled_min_diameter:g}` ({plan.scaled_min_diameter / 0.04:.3g} grain
-diameters instead of {plan.min_diameter / 0.04:.3g}: about two more generations of
+`--min-diameter {plan.scaled_min_diameter:g}` ({plan.scaled_min_diameter / GRAIN:.3g} grain
+diameters instead of {plan.min_diameter / GRAIN:.3g}: about two more generations of
 halvings), bar stresses {stresses} MPa.{status}
 
 {TABLE}
@@ -157,7 +158,7 @@ halvings), bar stresses {stresses} MPa.{status}
 - **Yield stress** {_mpa(v.get('yield_stress'))}; NCL slope {_f(v.get('ncl_slope'), '.3f')}
   over {v.get('after', 0)} levels.
 - **Straightness of the NCL**: {_straightness(v)}
-- **Fractal dimension**, fitted over D = {plan.scaled_min_diameter:g} to {0.95 * 0.04:g} m:
+- **Fractal dimension**, fitted over D = {plan.scaled_min_diameter:g} to {fit_range[1]:g} m:
   {_f(v.get('df_number'), '.2f')} (count), {_f(v.get('df_mass'), '.2f')} (mass).
   {_fractal_trend(v)}
 - **Mass**: largest |m - m0|/m0 over the levels {v['mass_change']:.1e} (true masses;
@@ -226,7 +227,7 @@ def _line(v):
 def _halves(plan):
     if plan.criterion == "bem":
         return ""
-    g = [0.04 / 2 ** (k / 2) for k in (1, 2, 3)]
+    g = [GRAIN / 2 ** (k / 2) for k in (1, 2, 3)]
     return (f" The `{plan.criterion}` crack passes through the centroid: it halves the "
             "centrally symmetric grains, and leaves each fragment at least 4/9 of its parent "
             "(Winternitz), so the sizes come in generations near d0 / sqrt(2)^k ("

@@ -20,11 +20,10 @@ import numpy as np
 
 from .._files import atomic_output, atomic_write_text
 from . import breakage_data as data
+from .breakage import GRAIN
 from .breakage_analysis import mcdowell_slope, straight_line
 
 __all__ = ["write_report"]
-
-GRAIN = 0.04
 
 
 def _csv(path, header, rows):
