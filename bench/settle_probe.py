@@ -46,10 +46,7 @@ def main(argv=None):
     lmp = sc.lmp
     lmp.command(f"timestep {doc['dt']!r}")
     force = float(doc["levels"][doc["li"]])
-    y, vel = float(lmp.extract_variable("yb")), float(lmp.extract_variable("vb"))
-    lmp.command("unfix bar")
-    lmp.command(f"fix bar all bsem/bar y {y!r} force {-force!r} mass {sc.bar_mass!r} "
-                f"damping {sc.bar_damping!r} velocity {vel!r}")
+    sc.set_bar_force(force)
     lmp.command(f"run {a.steps}")
     q = [lmp.extract_fix("qs", 0, 1, i) for i in range(11)]
     print(f"level {doc['li'] + 1} (bar {force:.6g} N), cycle {doc['cycle']}: after {a.steps} "

@@ -91,13 +91,18 @@ class Scene:
             self.first_dump = self.dump()
             walls(self.first_dump, setup.input)
 
-    def settle(self, force, qs_every, max_steps):
-        """Run at bar force ``force`` (N, pushing down) until the quasi-static criteria hold."""
+    def set_bar_force(self, force):
+        """The bar at its position and velocity, now pushed down by ``force`` (N)."""
         c, v = self.lmp.command, self.lmp.extract_variable
         y, vel = float(v("yb")), float(v("vb"))
         c("unfix bar")
         c(f"fix bar all bsem/bar y {y!r} force {-float(force)!r} mass {self.bar_mass!r} "
           f"damping {self.bar_damping!r} velocity {vel!r}")
+
+    def settle(self, force, qs_every, max_steps):
+        """Run at bar force ``force`` (N, pushing down) until the quasi-static criteria hold."""
+        c, v = self.lmp.command, self.lmp.extract_variable
+        self.set_bar_force(force)
         if "stop" in self.lmp.available_ids("fix"):
             c("unfix stop")
         c(f"fix stop all halt {qs_every} v_qs == 1 error continue")
