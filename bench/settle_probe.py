@@ -9,6 +9,10 @@ from the restart as ``--resume`` does, applies the bar force of the level the ru
 runs ``--steps`` steps and prints fix bsem/quasistatic's largest |sum F|, |sum tau|, |v|,
 |omega| and the number of failing bodies, then the particles with the largest |sum tau|:
 mass and inertia as LAMMPS holds them, the density scaling factor, |omega|, contacts.
+With ``--every K`` it also prints, every K steps, how the run goes there: the translational
+kinetic energy (in the masses LAMMPS holds, scaled ones included), the bodies failing each
+criterion, and how many of the particles failing |omega| are rattlers (no force, no
+torque: only the drag of fix bsem/nve2d slows them).
 Writes nothing in DIR (the LAMMPS log and a contact dump go to --work).
 """
 import argparse
@@ -26,10 +30,27 @@ from pybsem.crush.scene import Scene
 from pybsem.dump import read_dump
 
 
+def trend(lmp, step):
+    """One line: kinetic energy and the bodies failing each criterion at this step."""
+    e_f, e_tau, e_v, e_w = (lmp.extract_fix("qs", 0, 1, i) for i in range(5, 9))
+    ext = lmp.numpy.extract_atom
+    m, v, f = ext("rmass"), ext("v")[:, :2], ext("f")[:, :2]
+    omega, tau = ext("omega")[:, 2], ext("torque")[:, 2]
+    fails = {"F": np.hypot(*f.T) > e_f, "tau": np.abs(tau) > e_tau,
+             "v": np.hypot(*v.T) > e_v, "omega": np.abs(omega) > e_w}
+    rattler = (np.hypot(*f.T) == 0.0) & (tau == 0.0)
+    counts = " ".join(f"{k} {int(x.sum())}" for k, x in fails.items())
+    return (f"step +{step}: kinetic energy {0.5 * np.sum(m * np.sum(v * v, axis=1)):.4g} J; "
+            f"failing {counts}; of the omega ones rattlers {int((fails['omega'] & rattler).sum())}"
+            f"; any {int(np.any(list(fails.values()), axis=0).sum())} of {len(m)}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run", help="the crushing run's --out directory")
     ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--every", type=int, default=0, help="print the trend every K steps "
+                    "(default: only at the end)")
     ap.add_argument("--top", type=int, default=10, help="particles listed (default 10)")
     ap.add_argument("--work", default=None, help="where the log and dump go (default: a "
                     "temporary directory)")
@@ -47,7 +68,12 @@ def main(argv=None):
     lmp.command(f"timestep {doc['dt']!r}")
     force = float(doc["levels"][doc["li"]])
     sc.set_bar_force(force)
-    lmp.command(f"run {a.steps}")
+    done = 0
+    while a.every > 0 and done + a.every < a.steps:
+        lmp.command(f"run {a.every}")
+        done += a.every
+        print(trend(lmp, done), flush=True)
+    lmp.command(f"run {a.steps - done}")
     q = [lmp.extract_fix("qs", 0, 1, i) for i in range(11)]
     print(f"level {doc['li'] + 1} (bar {force:.6g} N), cycle {doc['cycle']}: after {a.steps} "
           f"steps |sum F| {q[0]:.3g} N, |sum tau| {q[1]:.3g} N m, |v| {q[2]:.3g} m/s, "
