@@ -11,8 +11,8 @@ runs ``--steps`` steps and prints fix bsem/quasistatic's largest |sum F|, |sum t
 mass and inertia as LAMMPS holds them, the density scaling factor, |omega|, contacts.
 With ``--every K`` it also prints, every K steps, how the run goes there: the translational
 kinetic energy (in the masses LAMMPS holds, scaled ones included), the bodies failing each
-criterion, and how many of the particles failing |omega| are rattlers (no force, no
-torque: only the drag of fix bsem/nve2d slows them).
+criterion, how many of the particles failing |omega| are rattlers (no force, no torque:
+only the drag of fix bsem/nve2d slows them), and the bar's position and velocity.
 Writes nothing in DIR (the LAMMPS log and a contact dump go to --work).
 """
 import argparse
@@ -42,7 +42,8 @@ def trend(lmp, step):
     counts = " ".join(f"{k} {int(x.sum())}" for k, x in fails.items())
     return (f"step +{step}: kinetic energy {0.5 * np.sum(m * np.sum(v * v, axis=1)):.4g} J; "
             f"failing {counts}; of the omega ones rattlers {int((fails['omega'] & rattler).sum())}"
-            f"; any {int(np.any(list(fails.values()), axis=0).sum())} of {len(m)}")
+            f"; any {int(np.any(list(fails.values()), axis=0).sum())} of {len(m)}; bar at "
+            f"{lmp.extract_variable('yb'):.6f} m, moving {lmp.extract_variable('vb'):.3g} m/s")
 
 
 def main(argv=None):

@@ -246,3 +246,36 @@ def test_density_scaling_keeps_the_time_step_and_the_true_masses(tmp_path, plugi
     assert main(["--resume", str(part), "--quiet"]) == 0
     for name in ("breakage.csv", "levels.csv", "grading.csv"):
         assert (part / name).read_bytes() == (out / name).read_bytes(), name
+
+
+def test_settle_in_pieces_is_the_unbroken_run(tmp_path, plugin_adds_shapes):
+    """Scene.settle runs in pieces to tell progress; with ``pre no`` between them the run
+    is the one a single ``run`` gives, to the last bit (oracle: the unbroken run)."""
+    from pybsem.crush.packing import PackingSetup
+    from pybsem.crush.scene import Scene
+
+    setup = PackingSetup(str(INPUT), "average", variables=tuple(zip(SMALL[1::3], SMALL[2::3])))
+
+    def settle(chunk, told):
+        work = tmp_path / f"chunk{chunk}"
+        work.mkdir()
+        scene = Scene(setup, work)
+        try:
+            start = scene.step
+            scene.settle(1e5, 100, 200000, progress=lambda *a: told.append(a), chunk=chunk)
+            lmp = scene.lmp
+            order = np.argsort(lmp.numpy.extract_atom("id"))
+            state = [np.array(lmp.numpy.extract_atom(k))[order] for k in ("x", "v", "omega")]
+            return scene.step - start, state
+        finally:
+            scene.close()
+
+    told_whole, told_pieces = [], []
+    steps, whole = settle(10 ** 6, told_whole)
+    steps_pieces, pieces = settle(300, told_pieces)
+    assert steps_pieces == steps > 600 and told_whole == []
+    assert [t[0] for t in told_pieces] == list(range(300, steps, 300))[:len(told_pieces)]
+    assert len(told_pieces) == (steps - 1) // 300 and all(t[2] == 12 for t in told_pieces)
+    assert all(t[1] >= 1 for t in told_pieces)
+    for a, b in zip(whole, pieces):
+        assert np.array_equal(a, b)

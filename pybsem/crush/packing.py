@@ -216,7 +216,10 @@ class _Run:
     def cycle_once(self, scene, crit, force, levels):
         s = self.setup
         t = time.perf_counter()
-        scene.settle(force, 100, s.max_steps)
+        scene.settle(force, 100, s.max_steps, progress=lambda steps, failing, n: self.say(
+            f"level {self.li + 1}/{len(levels)}, cycle {self.cycle}: not yet quasi-static after "
+            f"{steps} steps, {failing} bodies failing ({n} particles and the bar), "
+            f"{time.perf_counter() - self.t0:.1f} s"))
         t_dem = time.perf_counter() - t
         dump = scene.dump()
         self.total += 1

@@ -20,6 +20,7 @@ __all__ = ["Scene", "SceneError", "walls", "REQUIRED_FIXES", "HISTORY_NAME", "SL
 REQUIRED_FIXES = ("shapes", "bar", "qs")
 HISTORY_NAME = "d2_bsem_history"     # fix bsem/shape's per-atom slots (contact_history.h)
 SLOT_VALUES = 5                      # partner, code, dir, xi, stamp
+SETTLE_CHUNK = 10000                 # steps between progress lines of a quasi-static run
 
 
 class SceneError(ValueError):
@@ -99,14 +100,29 @@ class Scene:
         c(f"fix bar all bsem/bar y {y!r} force {-float(force)!r} mass {self.bar_mass!r} "
           f"damping {self.bar_damping!r} velocity {vel!r}")
 
-    def settle(self, force, qs_every, max_steps):
-        """Run at bar force ``force`` (N, pushing down) until the quasi-static criteria hold."""
+    def settle(self, force, qs_every, max_steps, progress=None, chunk=SETTLE_CHUNK):
+        """Run at bar force ``force`` (N, pushing down) until the quasi-static criteria hold.
+
+        The run goes in pieces of ``chunk`` steps; after each piece that has not settled,
+        ``progress(steps, failing, n)`` is called (steps run so far, the bodies failing the
+        criteria, the particles). The pieces after the first are continued with ``pre no``
+        (no new setup: the step after a piece is the one an unbroken run would take, to the
+        last bit), so the pieces change nothing but when progress is told."""
         c, v = self.lmp.command, self.lmp.extract_variable
         self.set_bar_force(force)
         if "stop" in self.lmp.available_ids("fix"):
             c("unfix stop")
         c(f"fix stop all halt {qs_every} v_qs == 1 error continue")
-        c(f"run {max_steps}")
+        start, done = self.step, 0
+        while done < max_steps:
+            n, before = min(chunk, max_steps - done), done
+            c(f"run {n}" if done == 0 else f"run {n} pre no post no")
+            done = self.step - start
+            if v("qs") == 1.0 or done - before < n:
+                break
+            if progress is not None:
+                progress(done, int(self.lmp.extract_fix("qs", 0, 1, 4)),
+                         int(self.lmp.get_natoms()))
         if v("qs") != 1.0:
             raise RuntimeError(f"no quasi-static state within {max_steps} steps at bar force "
                                f"{force:.6g} N")
