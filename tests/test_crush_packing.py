@@ -262,7 +262,7 @@ def test_settle_in_pieces_is_the_unbroken_run(tmp_path, plugin_adds_shapes):
         scene = Scene(setup, work)
         try:
             start = scene.step
-            scene.settle(1e5, 100, 200000, progress=lambda *a: told.append(a), chunk=chunk)
+            scene.settle(1e5, 100, 200000, progress=lambda *a: told.append(a), piece=chunk)
             lmp = scene.lmp
             order = np.argsort(lmp.numpy.extract_atom("id"))
             state = [np.array(lmp.numpy.extract_atom(k))[order] for k in ("x", "v", "omega")]

@@ -33,6 +33,8 @@ from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scaling import MARGIN, DensityScaling
 from .scene import Scene, SceneError, walls
 
+PROGRESS_SECONDS = 60.0     # the least time between two progress lines of a quasi-static run
+
 __all__ = ["PackingSetup", "PackingLog", "run_packing", "SceneError", "level_state"]
 
 
@@ -213,13 +215,23 @@ class _Run:
         self.lines[:] = doc["lines"]
 
     # ------------------------------------------------------------------ a cycle
+    def progress(self, levels):
+        """Scene.settle's progress: a line at most every PROGRESS_SECONDS."""
+        last = [time.perf_counter()]
+
+        def told(steps, failing, n):
+            now = time.perf_counter()
+            if now - last[0] >= PROGRESS_SECONDS:
+                last[0] = now
+                self.say(f"level {self.li + 1}/{len(levels)}, cycle {self.cycle}: not yet "
+                         f"quasi-static after {steps} steps, {failing} bodies (of {n} particles "
+                         f"and the bar) failing the criteria, {now - self.t0:.1f} s")
+        return told
+
     def cycle_once(self, scene, crit, force, levels):
         s = self.setup
         t = time.perf_counter()
-        scene.settle(force, 100, s.max_steps, progress=lambda steps, failing, n: self.say(
-            f"level {self.li + 1}/{len(levels)}, cycle {self.cycle}: not yet quasi-static after "
-            f"{steps} steps, {failing} bodies failing ({n} particles and the bar), "
-            f"{time.perf_counter() - self.t0:.1f} s"))
+        scene.settle(force, 100, s.max_steps, progress=self.progress(levels))
         t_dem = time.perf_counter() - t
         dump = scene.dump()
         self.total += 1

@@ -20,7 +20,7 @@ __all__ = ["Scene", "SceneError", "walls", "REQUIRED_FIXES", "HISTORY_NAME", "SL
 REQUIRED_FIXES = ("shapes", "bar", "qs")
 HISTORY_NAME = "d2_bsem_history"     # fix bsem/shape's per-atom slots (contact_history.h)
 SLOT_VALUES = 5                      # partner, code, dir, xi, stamp
-SETTLE_CHUNK = 10000                 # steps between progress lines of a quasi-static run
+SETTLE_PIECE = 2e7                   # particle-steps in a piece of a quasi-static run
 
 
 class SceneError(ValueError):
@@ -100,22 +100,27 @@ class Scene:
         c(f"fix bar all bsem/bar y {y!r} force {-float(force)!r} mass {self.bar_mass!r} "
           f"damping {self.bar_damping!r} velocity {vel!r}")
 
-    def settle(self, force, qs_every, max_steps, progress=None, chunk=SETTLE_CHUNK):
+    def settle(self, force, qs_every, max_steps, progress=None, piece=None):
         """Run at bar force ``force`` (N, pushing down) until the quasi-static criteria hold.
 
-        The run goes in pieces of ``chunk`` steps; after each piece that has not settled,
-        ``progress(steps, failing, n)`` is called (steps run so far, the bodies failing the
-        criteria, the particles). The pieces after the first are continued with ``pre no``
-        (no new setup: the step after a piece is the one an unbroken run would take, to the
-        last bit), so the pieces change nothing but when progress is told."""
+        The run goes in pieces of ``piece`` steps (default: SETTLE_PIECE particle-steps, a
+        multiple of ``qs_every``, 10,000 steps at most: some 20 s on one core); after each
+        piece that has not settled, ``progress(steps, failing, n)`` is called (steps run so
+        far, the bodies failing the criteria, the particles). The pieces after the first are
+        continued with ``pre no`` (no new setup: the step after a piece is the one an
+        unbroken run would take, to the last bit), so they change only when progress is
+        told."""
         c, v = self.lmp.command, self.lmp.extract_variable
         self.set_bar_force(force)
         if "stop" in self.lmp.available_ids("fix"):
             c("unfix stop")
         c(f"fix stop all halt {qs_every} v_qs == 1 error continue")
+        if piece is None:
+            piece = int(SETTLE_PIECE / max(1, self.lmp.get_natoms()) // qs_every) * qs_every
+            piece = min(10000, max(qs_every, piece))
         start, done = self.step, 0
         while done < max_steps:
-            n, before = min(chunk, max_steps - done), done
+            n, before = min(piece, max_steps - done), done
             c(f"run {n}" if done == 0 else f"run {n} pre no post no")
             done = self.step - start
             if v("qs") == 1.0 or done - before < n:
