@@ -59,6 +59,28 @@ def test_resumed_run_gives_the_same_events(full_run, tmp_path, monkeypatch):
     assert "stopped after 3 cycles" in log and "resumed at level 3, cycle 2" in log
 
 
+def test_resume_keeps_the_restarts_history_slots(full_run, tmp_path, monkeypatch):
+    """A run whose input had 24 history slots resumes with 24 after the input moved to 64
+    (the restart's history array keeps its width), also from a state written before the
+    state recorded them (24, the plugin's default); the slot count changes no result."""
+    monkeypatch.chdir(REPO)
+    scene = tmp_path / "crushing.in"
+    text = INPUT.read_text()
+    assert "variable hslots  index 64 " in text
+    scene.write_text(text.replace("variable hslots  index 64 ", "variable hslots  index 24 "))
+    out = tmp_path / "slots24"
+    assert main([str(scene)] + RUN[1:] + ["--out", str(out), "--stop-after", "3"] + SMALL) == 0
+    path = out / "restart" / "state.json"
+    state = json.load(open(path))
+    assert state["history_slots"] == 24
+    del state["history_slots"]
+    path.write_text(json.dumps(state))
+    scene.write_text(text)
+    assert main(["--resume", str(out), "--quiet"]) == 0
+    for name in ("breakage.csv", "levels.csv", "grading.csv"):
+        assert (out / name).read_bytes() == (full_run / name).read_bytes(), name
+
+
 def test_restart_every_keeps_the_last_state(full_run, tmp_path, monkeypatch):
     monkeypatch.chdir(REPO)
     out = tmp_path / "every"

@@ -31,7 +31,7 @@ from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
 from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scaling import MARGIN, DensityScaling
-from .scene import Scene, SceneError, walls
+from .scene import DEFAULT_HISTORY_SLOTS, Scene, SceneError, walls
 
 PROGRESS_SECONDS = 60.0     # the least time between two progress lines of a quasi-static run
 
@@ -193,6 +193,7 @@ class _Run:
     def state(self, scene, levels, argv) -> dict:
         return {"argv": list(argv), "cwd": os.getcwd(), "levels": list(levels), "li": self.li, "cycle": self.cycle,
                 "total": self.total, "step": scene.step, "n_dump": scene.n_dump,
+                "history_slots": scene.history_slots,
                 "dt": scene.lmp.extract_global("dt"), "dt_ratio": self.dt_ratio,
                 "material": self.mat, "strengths": {str(k): v for k, v in self.strengths.items()},
                 "rng": self.rng.bit_generator.state, "registry": self.registry.as_dict(),
@@ -400,7 +401,8 @@ def run_packing(setup: PackingSetup, model, seed: int, out, say=print, comm=None
         scene = Scene(setup, out, comm)
     else:
         scene = Scene(setup, out, comm, restart=resume["restart_path"], step=resume["step"],
-                      n_dump=resume["n_dump"])
+                      n_dump=resume["n_dump"],
+                      history_slots=resume.get("history_slots", DEFAULT_HISTORY_SLOTS))
     try:
         if resume is None:
             levels = _levels(setup, scene)

@@ -20,6 +20,7 @@ __all__ = ["Scene", "SceneError", "walls", "REQUIRED_FIXES", "HISTORY_NAME", "SL
 REQUIRED_FIXES = ("shapes", "bar", "qs")
 HISTORY_NAME = "d2_bsem_history"     # fix bsem/shape's per-atom slots (contact_history.h)
 SLOT_VALUES = 5                      # partner, code, dir, xi, stamp
+DEFAULT_HISTORY_SLOTS = 24           # fix bsem/shape's default (a restart's state without one)
 SETTLE_PIECE = 2e7                   # particle-steps in a piece of a quasi-static run
 
 
@@ -43,11 +44,14 @@ class Scene:
     :meth:`write_restart`; the input then reads it (the contract's variable ``restart``)
     instead of building the scene, and ``step`` is the timestep it must come back at."""
 
-    def __init__(self, setup, out: Path, comm=None, restart=None, step=None, n_dump=0):
+    def __init__(self, setup, out: Path, comm=None, restart=None, step=None, n_dump=0,
+                 history_slots=DEFAULT_HISTORY_SLOTS):
         log = out / "lammps.log"
         args = ["-log", "none" if restart else str(log), "-screen", "none", "-nocite"]
-        variables = list(setup.variables) + ([("resume", "1"), ("restart", str(restart))]
-                                              if restart else [])
+        # a restart's history array keeps its width: hslots (the contract's variable for
+        # fix bsem/shape's history_slots) is the restart's, ahead of any other value
+        variables = ([("hslots", str(int(history_slots))), ("resume", "1"),
+                      ("restart", str(restart))] if restart else []) + list(setup.variables)
         for k, v in variables:
             args += ["-var", str(k), str(v)]
         self.comm = comm
@@ -170,18 +174,23 @@ class Scene:
     def step(self) -> int:
         return int(self.lmp.extract_global("ntimestep"))
 
-    def history(self) -> np.ndarray:
-        """Every atom's history slots, (natoms, slots, 5), row k for atom id k + 1 (the ids
-        are 1..natoms: fragments take the next id)."""
+    @property
+    def history_slots(self) -> int:
+        """fix bsem/shape's history slots per atom (the width of its per-atom array)."""
         from lammps.constants import LMP_SIZE_COLS
 
-        n = int(self.lmp.get_natoms())
         cols = int(self.lmp.extract_atom_size(HISTORY_NAME, LMP_SIZE_COLS))
         if cols <= 0 or cols % SLOT_VALUES:
             raise SceneError(f"{HISTORY_NAME} has {cols} columns, not a multiple of "
                              f"{SLOT_VALUES} (fix bsem/shape's history slots)")
-        data = self.lmp.gather(HISTORY_NAME, 1, cols)
-        return np.ctypeslib.as_array(data).reshape(n, cols // SLOT_VALUES, SLOT_VALUES).copy()
+        return cols // SLOT_VALUES
+
+    def history(self) -> np.ndarray:
+        """Every atom's history slots, (natoms, slots, 5), row k for atom id k + 1 (the ids
+        are 1..natoms: fragments take the next id)."""
+        n, slots = int(self.lmp.get_natoms()), self.history_slots
+        data = self.lmp.gather(HISTORY_NAME, 1, slots * SLOT_VALUES)
+        return np.ctypeslib.as_array(data).reshape(n, slots, SLOT_VALUES).copy()
 
     def set_history(self, h: np.ndarray):
         """Scatter ``h`` (as :meth:`history` returns it) to the atoms (collective)."""
