@@ -150,6 +150,17 @@ def test_quick_chain_keeps_mass_and_particles(tmp_path, plugin_adds_shapes):
     assert np.allclose(partial.stress, run.stress[:n], rtol=1e-12)
     assert np.allclose(partial.void_ratio, run.void_ratio[:n], rtol=1e-12)
     assert np.array_equal(partial.particles, run.particles[:n])
+    # e_p, the void ratio of the particles' own area, read from each level's last dump
+    # (lammps.log's map of levels), equals the driver's levels.csv, and the area lost is
+    # the breakage log's parent - fragment areas
+    levels = list(csv.DictReader(open(runs / "compression" / "levels.csv")))
+    e_p = [float(r["void_ratio_particles"]) for r in levels]
+    assert np.allclose(run.void_ratio_particles, e_p, rtol=1e-12)
+    assert np.allclose(partial.void_ratio_particles, e_p[:n], rtol=1e-12)
+    events = list(csv.DictReader(open(runs / "compression" / "breakage.csv")))
+    lost = sum(float(e["area_parent"]) - float(e["area_minus"]) - float(e["area_plus"])
+               for e in events)
+    assert run.area_lost[-1] * run.initial_area == pytest.approx(lost, rel=1e-9) and lost > 0
     # the page and its data
     page = (out / "breakage-validation.md").read_text()
     assert "## 3. One-dimensional compression" in page and "--quick" in page

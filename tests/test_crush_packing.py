@@ -34,6 +34,17 @@ def test_small_packing_breaks_with_mass_and_particles_kept(tmp_path, plugin_adds
     assert summary["particles"] == 12 + len(events)                 # no particle lost
     assert [int(r["particles"]) for r in levels][0] == 12
     assert all(float(a["void_ratio"]) > float(b["void_ratio"]) for a, b in zip(levels, levels[1:]))
+    # the particles' own area: each split loses the corners at its crack's ends (breakage.md
+    # 4), so the area falls by the log's parent - fragment areas (mass stays, by density)
+    lost = sum(float(e["area_parent"]) - float(e["area_minus"]) - float(e["area_plus"])
+               for e in events)
+    area = [float(r["particle_area"]) for r in levels]
+    assert area[0] == pytest.approx(float(levels[0]["solid_area"]), rel=1e-12)
+    assert area[0] - area[-1] == pytest.approx(lost, rel=1e-9) and lost > 0
+    for r in levels:
+        box = float(r["width"]) * float(r["height"])
+        e_particles = box / float(r["particle_area"]) - 1
+        assert float(r["void_ratio_particles"]) == pytest.approx(e_particles, rel=1e-12)
     ids = set()
     for e in events:
         assert float(e["criterion_value"]) >= float(e["strength"]) == 1.2e6

@@ -17,19 +17,22 @@ EVENT_COLUMNS = ["level", "bar_force", "cycle", "dump", "particle", "criterion_v
                  "area_minus", "area_plus", "density_factor", "shapes"]
 LEVEL_COLUMNS = ["level", "bar_force", "bar_stress", "void_ratio", "particles", "mass",
                  "broken", "cycles", "evaluated_so_far", "screened_so_far", "width", "height",
-                 "solid_area"]
+                 "solid_area", "particle_area", "void_ratio_particles"]
 CYCLE_COLUMNS = ["cycle_in_all", "level", "cycle", "dump", "particles", "broken", "candidates",
                  "evaluated", "screened", "solvers_built", "build_seconds", "solves_reused",
                  "solve_seconds", "wall", "dem_seconds", "evicted", "cache_bytes"]
 
 
 def table(columns, rows):
-    """CSV text: a header of ``columns``, then each row's values (floats to 17 digits)."""
+    """CSV text: a header of ``columns``, then each row's values (floats to 17 digits; a
+    value the row lacks is left empty: the levels of a run resumed from a state written
+    before a column existed)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for row in rows:
-        w.writerow([f"{row[c]:.17g}" if isinstance(row[c], float) else row[c] for c in columns])
+        w.writerow([f"{row[c]:.17g}" if isinstance(row.get(c), float) else row.get(c, "")
+                    for c in columns])
     return buf.getvalue()
 
 

@@ -107,15 +107,18 @@ class PackingLog:
 
 def level_state(dump, density, thickness, where, masses=None):
     """Per-level numbers: bar stress (N/m^2 over the wall width and thickness), void ratio
-    e = (W h - A_s)/A_s with A_s = sum m/(rho t) (mass-equivalent solid area), particles.
+    e = (W h - A_s)/A_s with A_s = sum m/(rho t) (mass-equivalent solid area), particles;
+    also the particles' own area A_p (their shapes: less than A_s once particles split, by
+    the corners a split loses, breakage.md 4) and e_p = (W h - A_p)/A_p.
     ``masses``: the particles' true masses (density scaling), default the dump's."""
     xlo, xhi, ylo, ybar = walls(dump, where)
     mass = float(np.sum(dump.particles["mass"] if masses is None else masses))
     solid = mass / (density * thickness)
+    area = float(sum(dump.shape_of(i).area for i in dump.ids))
     box = (xhi - xlo) * (ybar - ylo)
     return {"width": xhi - xlo, "height": ybar - ylo, "solid_area": solid,
             "void_ratio": (box - solid) / solid, "particles": dump.n_particles,
-            "mass": mass}
+            "mass": mass, "particle_area": area, "void_ratio_particles": (box - area) / area}
 
 
 def _split(dump, pid, crit, min_fragment=0.0):

@@ -171,25 +171,49 @@ halvings), bar stresses {stresses} MPa.{status}
 
 
 def _level_table(run, v):
-    """Level by level: e, the local slope d ln e / d ln sigma, particles, and the fractal
-    dimension of the grading (number, mass; r2) over the fit range."""
+    """Level by level: e, the local slope d ln e / d ln sigma, e_p and the area lost,
+    particles, and the fractal dimension of the grading (number, mass; r2) over the fit
+    range."""
     rows = []
+    have = run.particle_area is not None
     for k in range(len(run.stress)):
         local = "" if k == 0 else f"{v['local_slopes'][k - 1]:.3f}"
         fr = v.get("fractal_per_level", {}).get(k + 1)
         df = ("- | -" if fr is None else
               f"{fr[0]:.2f} ({fr[1]:.2f}) | {fr[2]:.2f} ({fr[3]:.2f})")
+        ep = (f"{run.void_ratio_particles[k]:.4f} | {100 * run.area_lost[k]:.2f} %" if have
+              else "- | -")
         rows.append(f"| {k + 1} | {run.stress[k] / 1e6:.3g} | {run.void_ratio[k]:.4f} | {local} | "
-                    f"{int(run.particles[k])} | {int(run.broken[k])} | {df} |")
+                    f"{ep} | {int(run.particles[k])} | {int(run.broken[k])} | {df} |")
     return ("| level | bar stress (MPa) | e | d ln e / d ln sigma from the level before | "
-            "particles | broken so far | D_f, number (r2) | D_f, mass (r2) |\n"
-            "|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
-            "(D_f of each level's grading over the fit range below; '-': no particle in a part "
-            "of the range yet.)\n")
+            "e_p | solid area lost | particles | broken so far | D_f, number (r2) | "
+            "D_f, mass (r2) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+            "(e from the masses, A_s = sum m/(rho t); e_p from the particles' own area A_p, "
+            "which each split lowers by the corners it loses at its crack's ends (the density "
+            "rule keeps the mass, docs/breakage.md 4); D_f of each level's grading over the "
+            "fit range below; '-': no particle in a part of the range yet.)\n")
+
+
+def _area_note(v):
+    """What the area lost does to the void ratio at the last level."""
+    if "area_lost" not in v:
+        return ""
+    text = (f"\n- **Solid area lost** at the last level: {100 * v['area_lost']:.2f} % of the "
+            f"grains' area; e {v['e_last']:.4f} from the masses, e_p {v['e_particles']:.4f} "
+            "from the particles' own area. The masses count the lost corners as solid, "
+            "while the packing may have compacted into them: had the fragments kept the "
+            f"area, e would lie between {v['e_last']:.4f} (no lost corner filled) and e_p "
+            f"A_p/A_s = {v['e_particles'] * (1 - v['area_lost']):.4f} (every one filled).")
+    if "ncl_particles_slope" in v:
+        text += (f" From e_p the line through the same levels has the slope "
+                 f"{v['ncl_particles_slope']:.3f} (r2 {v['ncl_particles_r2']:.4f}), against "
+                 f"{v['ncl_line_slope']:.3f} from e.")
+    return text
 
 
 def _straightness(v):
-    return _line(v) + _at_limit(v)
+    return _line(v) + _at_limit(v) + _area_note(v)
 
 
 def _at_limit(v):

@@ -59,6 +59,23 @@ class PackingRun:
     not_split: int = 0
     time_steps: tuple = ()         # (first, last) time step of the run (s)
     cost: tuple = ()               # dem_cost: (steps, seconds, us per particle-step)
+    particle_area: np.ndarray = None   # per level: the particles' own area (m^2)
+    box_area: np.ndarray = None        # per level: W h (m^2)
+    density_thickness: float = 1.0     # rho t of the material (kg/m^2)
+
+    @property
+    def void_ratio_particles(self) -> np.ndarray:
+        """Per level: e_p = W h / A_p - 1, the void ratio of the particles' own area."""
+        return self.box_area / self.particle_area - 1.0
+
+    @property
+    def area_lost(self) -> np.ndarray:
+        """Per level: 1 - A_p / A_p(first dump), the solid area the splits lost."""
+        return 1.0 - self.particle_area / self.initial_area
+
+    @property
+    def initial_area(self) -> float:
+        return self.initial_mass / self.density_thickness
 
     @property
     def mass_change(self) -> float:
@@ -80,6 +97,8 @@ class PackingRun:
         return replace(self, stress=self.stress[:n], void_ratio=self.void_ratio[:n],
                        particles=self.particles[:n], mass=self.mass[:n],
                        broken=self.broken[:n], gradings=[g for g in self.gradings if g[0] <= n],
+                       particle_area=_head(self.particle_area, n),
+                       box_area=_head(self.box_area, n),
                        complete=True,       # its first n levels are all there
                        events=int(self.broken[n - 1]), time_steps=(), cost=(),
                        record={k: v for k, v in self.record.items() if k != "cpu_s_per_rank"})
@@ -94,6 +113,20 @@ class PackingRun:
         dn, rn = fractal_dimension(d, at, method="number")
         dm, rm = fractal_dimension(d, at, weights=m, method="mass")
         return dn, rn, dm, rm
+
+
+def _head(a, n):
+    return None if a is None else a[:n]
+
+
+def _areas(run_dir, first, levels):
+    """particle_area, box_area and density_thickness of :class:`PackingRun` (None, None when
+    the log does not show every level)."""
+    a = particle_areas(run_dir, levels)
+    rt = float(first.material["density"]) * float(first.material["thickness"])
+    if len(a) != levels:
+        return {"density_thickness": rt}
+    return {"particle_area": a[:, 0], "box_area": a[:, 1], "density_thickness": rt}
 
 
 def _diameters(dump):
@@ -115,9 +148,11 @@ _FORCE = re.compile(r"^fix bar all bsem/bar .* force (\S+)")
 _DUMP = re.compile(r"^write_contact_dump (\S+)")
 
 
-def _from_dumps(run_dir: Path):
-    """Levels rebuilt from lammps.log (the bar force set before each settle) and the dumps."""
-    force, per_level, created = None, [], 0    # [(force, [(dump path, splits so far)])]
+def _level_dumps(run_dir: Path):
+    """[(bar force, [(dump path, splits so far), ...]), ...] per level, from lammps.log (the
+    bar force set before each settle, the dumps written, the driver's one create_atoms
+    per split)."""
+    force, per_level, created = None, [], 0
     for line in (run_dir / "lammps.log").read_text().splitlines():
         if (m := _FORCE.match(line)) and float(m.group(1)) != 0.0:
             f = -float(m.group(1))
@@ -128,6 +163,24 @@ def _from_dumps(run_dir: Path):
             per_level[-1][1].append((m.group(1), created))
         elif line.startswith("create_atoms 1 single"):    # the driver's, one per split
             created += 1
+    return per_level
+
+
+def particle_areas(run_dir, levels: int):
+    """(particles' own area, box area W h) of each of the first ``levels`` levels, from the
+    last dump of each (the area a split loses at its crack's ends is not in it)."""
+    out = []
+    for _, paths in _level_dumps(Path(run_dir))[:levels]:
+        d = read_dump(paths[-1][0])
+        w = d.walls
+        out.append((float(sum(d.shape_of(i).area for i in d.ids)),
+                    (w[-2][1] - w[-1][1]) * (w[-5][1] - w[-3][1])))
+    return np.array(out).reshape(-1, 2)
+
+
+def _from_dumps(run_dir: Path):
+    """Levels rebuilt from lammps.log and the dumps (:func:`_level_dumps`)."""
+    per_level = _level_dumps(run_dir)
     first = read_dump(sorted((run_dir / "dumps").glob("cycle_*.dump"))[0])
     finished = per_level[:-1]            # the last level may have been cut short
     rows, gradings = [], []
@@ -186,7 +239,8 @@ def packing(run_dir, name=None) -> PackingRun:
                           col("particles", int), col("mass"), col("broken", int), gradings,
                           first.n_particles, summary["initial_mass"],
                           bool(summary.get("complete", True)), record, int(col("broken", int)[-1]),
-                          summary["shapes_added"], summary["failed_not_split"], dts, cost)
+                          summary["shapes_added"], summary["failed_not_split"], dts, cost,
+                          **_areas(run_dir, first, len(lv)))
     rows, gradings, first = _from_dumps(run_dir)
     if len(rows) < 1:
         raise ValueError(f"{run_dir.name}: no finished level yet (no summary.json, and its "
@@ -196,7 +250,8 @@ def packing(run_dir, name=None) -> PackingRun:
     return PackingRun(name or run_dir.name, a[:, 0], a[:, 1], a[:, 2].astype(int), a[:, 3],
                       broken, gradings, first.n_particles,
                       float(np.sum(first.particles["mass"])), False, record,
-                      int(broken[-1]), time_steps=dts, cost=cost)
+                      int(broken[-1]), time_steps=dts, cost=cost,
+                      **_areas(run_dir, first, len(rows)))
 
 
 def single(run_dir) -> dict:

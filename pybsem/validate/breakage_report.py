@@ -230,6 +230,10 @@ def _packing_numbers(run, plan):
         if above.sum() >= 3:      # how straight the NCL is: one free line through its levels
             k, r2, dev = straight_line(np.log(run.stress[above]), np.log(run.void_ratio[above]))
             out.update(ncl_line_slope=k, ncl_line_r2=r2, ncl_line_dev=dev)
+            if run.particle_area is not None:     # the same from the particles' own area
+                k, r2, dev = straight_line(np.log(run.stress[above]),
+                                           np.log(run.void_ratio_particles[above]))
+                out.update(ncl_particles_slope=k, ncl_particles_r2=r2)
     except ValueError as exc:
         out["yield_error"] = str(exc)
     per_level = {}
@@ -248,6 +252,10 @@ def _packing_numbers(run, plan):
     out["local_slopes"] = [float(np.log(run.void_ratio[k] / run.void_ratio[k - 1])
                                  / np.log(run.stress[k] / run.stress[k - 1]))
                            for k in range(1, len(run.stress))]
+    if run.particle_area is not None:
+        out["area_lost"] = float(run.area_lost[-1])
+        out["e_particles"] = float(run.void_ratio_particles[-1])
+        out["e_last"] = float(run.void_ratio[-1])
     return out
 
 
@@ -257,6 +265,9 @@ def _compression_figures(run, nums, plan, figs, suffix="", also=None):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     ax.loglog(run.stress / 1e6, run.void_ratio, "o-", ms=4, label=f"{run.initial_particles} grains")
+    if run.particle_area is not None:
+        ax.loglog(run.stress / 1e6, run.void_ratio_particles, "^--", ms=3, lw=0.8,
+                  color="C0", alpha=0.6, label="e_p (particles' own area)")
     if also is not None:
         ax.loglog(also[1].stress / 1e6, also[1].void_ratio, "s:", ms=3, color="grey",
                   label=also[0])
@@ -318,9 +329,11 @@ def _levels_csv(path, runs):
     rows = []
     for run in runs:
         for k in range(len(run.stress)):
-            rows.append([run.name, k + 1, float(run.stress[k]), float(run.void_ratio[k]),
+            ep = "" if run.particle_area is None else float(run.void_ratio_particles[k])
+            rows.append([run.name, k + 1, float(run.stress[k]), float(run.void_ratio[k]), ep,
                          int(run.particles[k]), int(run.broken[k]), float(run.mass[k])])
-    _csv(path, ["run", "level", "bar_stress", "void_ratio", "particles", "broken", "mass"], rows)
+    _csv(path, ["run", "level", "bar_stress", "void_ratio", "void_ratio_particles", "particles",
+                "broken", "mass"], rows)
 
 
 def _grading_csv(path, runs):
