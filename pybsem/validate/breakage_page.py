@@ -133,6 +133,21 @@ def page_text(plan, quick, single, stats, slope, packs, records, notes, commit, 
     return text
 
 
+def _area_lost(packs):
+    """The solid area the splits lost by the last level of each packing run."""
+    lost = [(n, v) for n, (r, v) in packs.items() if "area_lost" in v]
+    if not lost:
+        return ""
+    each = ", ".join(f"`{n}` {100 * v['area_lost']:.2f} % (e {v['e_last']:.4f}, e_p "
+                     f"{v['e_particles']:.4f})" for n, v in lost)
+    return ("- Every fragment keeps the sphero-radius, so each split loses the corners at its "
+            "crack's ends (breakage.md 4 and Open); the mass is kept by the fragments' density, "
+            "the area is not. The particles' own area lost by the last level: " + each +
+            ". The void ratio from the masses counts the lost area as solid; the larger the "
+            "loss, the less either void ratio is that of a packing of area-conserving "
+            "fragments.\n")
+
+
 def _limits(plan, packs):
     stopped = [n for n, (r, v) in packs.items() if not v["complete"]]
     out = "\n## What limits these numbers\n\n"
@@ -149,6 +164,7 @@ def _limits(plan, packs):
             f"- The comminution limit ({plan.min_diameter:g} m) and at most {plan.max_cycles} "
             "breakage cycles per level keep the runs affordable: the gradings are those of the "
             "first generations of fragments, not an ultimate (steady) grading.\n"
+            + _area_lost(packs) +
             "- The DEM cost per particle-step in the tables was measured on 2 cores shared "
             "with other work (load averages in the run lines); with the machine nearly free "
             "(load average below 1) inputs/crushing.in at 25 x 20 = 500 octagons ran 84 600 "
