@@ -85,6 +85,11 @@ def main(argv=None):
     d = read_dump(path)
     p = d.particles
     factors = {int(k): v for k, v in doc.get("scaling", {}).get("factors", {}).items()}
+    m = np.asarray(p["mass"], float)
+    s = np.array([factors.get(int(i), 1.0) for i in d.ids])
+    print(f"{d.n_particles} particles, {int(np.sum(s > 1))} with a density factor (up to "
+          f"{s.max():.4g}); the masses LAMMPS holds sum to {m.sum() / np.sum(m / s):.4g} times "
+          "the true mass")
     print("id  mass (kg)  inertia (kg m^2)  scale  |omega| (rad/s)  |sum tau| (N m)  contacts")
     for i in np.argsort(-np.abs(np.asarray(p["torque"], float)))[:a.top]:
         pid = int(d.ids[i])
