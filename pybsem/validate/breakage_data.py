@@ -70,7 +70,8 @@ class PackingRun:
 
     @property
     def area_lost(self) -> np.ndarray:
-        """Per level: 1 - A_p / A_p(first dump), the solid area the splits lost."""
+        """Per level: 1 - A_p / A_s, the share of the grains' area (A_s = m0/(rho t)) the
+        splits lost."""
         return 1.0 - self.particle_area / self.initial_area
 
     @property
@@ -120,8 +121,8 @@ def _head(a, n):
 
 
 def _areas(run_dir, first, levels):
-    """particle_area, box_area and density_thickness of :class:`PackingRun` (None, None when
-    the log does not show every level)."""
+    """particle_area, box_area and density_thickness of :class:`PackingRun` (the first two
+    left out, None, when the log does not show every level)."""
     a = particle_areas(run_dir, levels)
     rt = float(first.material["density"]) * float(first.material["thickness"])
     if len(a) != levels:
