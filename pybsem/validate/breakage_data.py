@@ -120,11 +120,17 @@ def _head(a, n):
     return None if a is None else a[:n]
 
 
-def _areas(run_dir, first, levels):
-    """particle_area, box_area and density_thickness of :class:`PackingRun` (the first two
-    left out, None, when the log does not show every level)."""
-    a = particle_areas(run_dir, levels)
+def _areas(run_dir, first, levels, rows=()):
+    """particle_area, box_area and density_thickness of :class:`PackingRun`: from the rows
+    of levels.csv when they have ``particle_area`` (the driver's), else from the last dump
+    of each level (:func:`particle_areas`; the first two left out, None, when the log does
+    not show every level yet)."""
     rt = float(first.material["density"]) * float(first.material["thickness"])
+    if rows and all(r.get("particle_area") for r in rows):
+        return {"particle_area": np.array([float(r["particle_area"]) for r in rows]),
+                "box_area": np.array([float(r["width"]) * float(r["height"]) for r in rows]),
+                "density_thickness": rt}
+    a = particle_areas(run_dir, levels)
     if len(a) != levels:
         return {"density_thickness": rt}
     return {"particle_area": a[:, 0], "box_area": a[:, 1], "density_thickness": rt}
@@ -241,7 +247,7 @@ def packing(run_dir, name=None) -> PackingRun:
                           first.n_particles, summary["initial_mass"],
                           bool(summary.get("complete", True)), record, int(col("broken", int)[-1]),
                           summary["shapes_added"], summary["failed_not_split"], dts, cost,
-                          **_areas(run_dir, first, len(lv)))
+                          **_areas(run_dir, first, len(lv), lv))
     rows, gradings, first = _from_dumps(run_dir)
     if len(rows) < 1:
         raise ValueError(f"{run_dir.name}: no finished level yet (no summary.json, and its "
