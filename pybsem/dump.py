@@ -267,6 +267,11 @@ class ContactDump:
         i = self.particle_index(particle_id)
         return self.shapes[int(self.particles["shape"][i]) - 1]
 
+    def areas(self) -> np.ndarray:
+        """Each particle's area (its shape's, m^2), in PARTICLES order (that of ``ids``)."""
+        per_shape = np.array([s.area for s in self.shapes], dtype=float)
+        return per_shape[np.asarray(self.particles["shape"], dtype=np.int64) - 1]
+
     def contact_slice(self, particle_id) -> slice:
         i = self.particle_index(particle_id)
         return slice(int(self._start[i]), int(self._stop[i]))

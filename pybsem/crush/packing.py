@@ -31,7 +31,7 @@ from .evaluators import DEFAULT_CACHE_BYTES, check_cache_bytes
 from .fragments import ParentState, ShapeRegistry, replace_by_fragments
 from .history import Crack, continue_history, forget_parents, parent_contacts
 from .scaling import MARGIN, DensityScaling
-from .scene import DEFAULT_HISTORY_SLOTS, Scene, SceneError, walls
+from .scene import Scene, SceneError, walls
 
 PROGRESS_SECONDS = 60.0     # the least time between two progress lines of a quasi-static run
 
@@ -114,7 +114,7 @@ def level_state(dump, density, thickness, where, masses=None):
     xlo, xhi, ylo, ybar = walls(dump, where)
     mass = float(np.sum(dump.particles["mass"] if masses is None else masses))
     solid = mass / (density * thickness)
-    area = float(sum(dump.shape_of(i).area for i in dump.ids))
+    area = float(np.sum(dump.areas()))
     box = (xhi - xlo) * (ybar - ylo)
     return {"width": xhi - xlo, "height": ybar - ylo, "solid_area": solid,
             "void_ratio": (box - solid) / solid, "particles": dump.n_particles,
@@ -158,7 +158,7 @@ def rotational_time_scale(dump, kn, skip=(), extra=()):
 def _grading(dump, m):
     """(area-equivalent diameters sorted, mass fraction passing) of the particles, ``m``
     their true masses."""
-    d = np.array([math.sqrt(4.0 * dump.shape_of(i).area / math.pi) for i in dump.ids])
+    d = np.sqrt(4.0 * dump.areas() / math.pi)
     order = np.argsort(d, kind="stable")
     return d[order], np.cumsum(m[order]) / m.sum()
 
@@ -181,7 +181,7 @@ class _Run:
         self.mat = dump.material
         self.registry = ShapeRegistry("shapes", len(dump.shapes))
         self.rng = np.random.default_rng(seed)
-        areas = np.array([dump.shape_of(i).area for i in dump.ids])
+        areas = dump.areas()
         self.strengths = dict(zip(dump.ids.tolist(), self.model.sample(areas, self.rng)))
         self.log.initial_mass = float(np.sum(dump.particles["mass"]))
         # the input's time step keeps its ratio to the rotational time scale
@@ -403,9 +403,7 @@ def run_packing(setup: PackingSetup, model, seed: int, out, say=print, comm=None
     if resume is None:
         scene = Scene(setup, out, comm)
     else:
-        scene = Scene(setup, out, comm, restart=resume["restart_path"], step=resume["step"],
-                      n_dump=resume["n_dump"],
-                      history_slots=resume.get("history_slots", DEFAULT_HISTORY_SLOTS))
+        scene = Scene.resumed(setup, out, resume, comm)
     try:
         if resume is None:
             levels = _levels(setup, scene)

@@ -137,7 +137,7 @@ def _areas(run_dir, first, levels, rows=()):
 
 
 def _diameters(dump):
-    return np.array([math.sqrt(4.0 * dump.shape_of(i).area / math.pi) for i in dump.ids])
+    return np.sqrt(4.0 * dump.areas() / math.pi)
 
 
 def _state(dump):
@@ -180,7 +180,7 @@ def particle_areas(run_dir, levels: int):
     for _, paths in _level_dumps(Path(run_dir))[:levels]:
         d = read_dump(paths[-1][0])
         w = d.walls
-        out.append((float(sum(d.shape_of(i).area for i in d.ids)),
+        out.append((float(np.sum(d.areas())),
                     (w[-2][1] - w[-1][1]) * (w[-5][1] - w[-3][1])))
     return np.array(out).reshape(-1, 2)
 
