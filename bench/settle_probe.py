@@ -26,7 +26,7 @@ import numpy as np
 from pybsem.crush.__main__ import _parser
 from pybsem.crush.checkpoint import load_state
 from pybsem.crush.packing import PackingSetup
-from pybsem.crush.scene import DEFAULT_HISTORY_SLOTS, Scene
+from pybsem.crush.scene import Scene
 from pybsem.dump import read_dump
 
 
@@ -63,9 +63,7 @@ def main(argv=None):
     setup = PackingSetup(b.input, b.criterion, variables=tuple(map(tuple, b.var)))
     work = Path(a.work or tempfile.mkdtemp(prefix="settle_probe_"))
     work.mkdir(parents=True, exist_ok=True)
-    sc = Scene(setup, work, None, restart=doc["restart_path"], step=doc["step"],
-               n_dump=doc["n_dump"],
-               history_slots=doc.get("history_slots", DEFAULT_HISTORY_SLOTS))
+    sc = Scene.resumed(setup, work, doc)
     lmp = sc.lmp
     lmp.command(f"timestep {doc['dt']!r}")
     force = float(doc["levels"][doc["li"]])

@@ -96,6 +96,15 @@ class Scene:
             self.first_dump = self.dump()
             walls(self.first_dump, setup.input)
 
+    @classmethod
+    def resumed(cls, setup, out: Path, state: dict, comm=None) -> "Scene":
+        """The scene of a driver's saved ``state`` (pybsem.crush.checkpoint.load_state): its
+        restart file, timestep, dump count and history slots (a state written before the
+        slots were recorded: DEFAULT_HISTORY_SLOTS)."""
+        return cls(setup, out, comm, restart=state["restart_path"], step=state["step"],
+                   n_dump=state["n_dump"],
+                   history_slots=state.get("history_slots", DEFAULT_HISTORY_SLOTS))
+
     def set_bar_force(self, force):
         """The bar at its position and velocity, now pushed down by ``force`` (N)."""
         c, v = self.lmp.command, self.lmp.extract_variable
