@@ -85,6 +85,17 @@ def test_scene_errors(tmp_path, capsys, prefix, message, plugin_adds_shapes):
     assert message in capsys.readouterr().err
 
 
+def test_too_few_history_slots_is_a_clear_error(tmp_path, capsys, plugin_adds_shapes):
+    """A particle with more contacts than history slots stops the run with an error that
+    names the input, the step and how to raise the slots (no traceback)."""
+    out = tmp_path / "out"
+    assert main([str(INPUT), "--strength", "1.2e6", "--criterion", "average", "--levels",
+                 "2e4", "--out", str(out), "--quiet", "--var", "hslots", "1"] + SMALL) == 1
+    err = capsys.readouterr().err
+    assert f"{INPUT}: LAMMPS stopped at step" in err and "more than 1 contacts" in err
+    assert "--var hslots N" in err and "Traceback" not in err
+
+
 @pytest.mark.parametrize("args, message", [
     ([str(INPUT), "--single", "--strength", "1e6"], "either an INPUT file"),
     ([str(INPUT), "--strength", "1e6", "--levels", "1e5", "0"], "--levels must be > 0 N"),

@@ -55,6 +55,7 @@ class Scene:
         for k, v in variables:
             args += ["-var", str(k), str(v)]
         self.comm = comm
+        self.input = setup.input
         self.rank = comm.Get_rank() if comm is not None else 0
         self.lmp = open_lammps(args, comm=comm)
         self.out = out
@@ -91,7 +92,7 @@ class Scene:
             # them to every fix defined with their ID meanwhile: the driver's fresh bar
             # of each level (settle) would get the saved bar's damping force; run 0
             # (positions, velocities and history unchanged) lets them go
-            self.lmp.command("run 0")
+            self.run("0")
         else:
             self.first_dump = self.dump()
             walls(self.first_dump, setup.input)
@@ -134,7 +135,7 @@ class Scene:
         start, done = self.step, 0
         while done < max_steps:
             n, before = min(piece, max_steps - done), done
-            c(f"run {n}" if done == 0 else f"run {n} pre no post no")
+            self.run(f"{n}" if done == 0 else f"{n} pre no post no")
             done = self.step - start
             if v("qs") == 1.0 or done - before < n:
                 break
@@ -144,6 +145,17 @@ class Scene:
         if v("qs") != 1.0:
             raise RuntimeError(f"no quasi-static state within {max_steps} steps at bar force "
                                f"{force:.6g} N")
+
+    def run(self, args: str):
+        """LAMMPS' ``run ARGS``; an error LAMMPS stops with is a SceneError naming the input
+        and the step (a particle with more contacts than history slots: how to raise them)."""
+        try:
+            self.lmp.command(f"run {args}")
+        except Exception as exc:
+            hint = ("; the crushing inputs set history_slots with the variable hslots: "
+                    "--var hslots N" if "history_slots" in str(exc) else "")
+            raise SceneError(f"{self.input}: LAMMPS stopped at step {self.step}: "
+                             f"{exc}{hint}") from None
 
     def dump_path(self, k):
         return self.out / "dumps" / f"cycle_{k:04d}.dump"
@@ -158,7 +170,7 @@ class Scene:
         self.barrier()
         # the records of a fresh force evaluation (a run ended by fix halt may not keep
         # its last step's records); run 0 does not advance the tangential history
-        self.lmp.command("run 0")
+        self.run("0")
         self.lmp.command(f"write_contact_dump {path}")
         self.barrier()          # the file is complete before any rank reads it
         return read_dump(path)
